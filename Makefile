@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 
-.PHONY: venv demo test bench clean
+.PHONY: venv demo test test-fast bench clean
 
 venv: $(STAMP)
 
@@ -23,6 +23,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# The fast subset (about a minute once the kernels are cached): everything not marked slow.
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
 
 # Warp and Taichi (the peers) are large wheels that only the benchmarks use: installed
 # here, best effort, not by `make venv`.

@@ -16,25 +16,21 @@ import numpy as np
 
 from . import collide
 from ._jit import njit
-from .control import Scripts, ScriptsPacked, apply_scripts
+from .control import Scripts, ScriptsPacked
 from .forces import Gravity, MouseSprings, PythonForces, Springs, is_builtin
-from .forces.protocol import accumulate_all
+from .forces.protocol import each_accumulate
 from .keyframes import check_times
 from .linalg.blocks import KINDS, Blocks, allocate
-from .strain_limit import limit_strain
 
 
-class ModelPacked(NamedTuple):
-    """The Model as the njit loops see it."""
+class Limits(NamedTuple):
+    first: np.ndarray  # (p,) int64 strain-limited springs
+    second: np.ndarray
+    rest: np.ndarray  # (p,) [m]
+    limit: np.ndarray  # (p,) largest allowed strain
 
-    forces: tuple  # packed forces, in evaluation order
-    blocks: Blocks  # Jacobian element rows of every force
-    colliders: collide.ColliderModel
-    scripts: ScriptsPacked
-    sl_first: np.ndarray  # (p,) int64 strain-limited springs
-    sl_second: np.ndarray
-    sl_rest: np.ndarray  # (p,) [m]
-    sl_limit: np.ndarray  # (p,) largest allowed strain
+
+class Flags(NamedTuple):
     has_colliders: bool
     has_scripts: bool
     has_strain_limit: bool
@@ -43,7 +39,21 @@ class ModelPacked(NamedTuple):
     fuse_uses_f: bool  # with fuse: some other force (not a uniform acceleration) adds into f
 
 
-_NO_LIMITS = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
+class ModelPacked(NamedTuple):
+    """The Model as the njit loops see it. The substep loop unpacks it once per frame and
+    passes on only the parts a step needs: binding the whole tuple inside the loop
+    reference-counts all of its arrays every substep (measured: 1.1 us per substep of a
+    32-particle strand)."""
+
+    forces: tuple  # packed forces, in evaluation order
+    blocks: Blocks  # Jacobian element rows of every force
+    colliders: collide.ColliderModel
+    scripts: ScriptsPacked
+    limits: Limits
+    flags: Flags
+
+
+_NO_LIMITS = Limits(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
 
 
 class Model:
@@ -174,11 +184,11 @@ class Model:
         fuse = fusable[-1] if fusable and not self.colliders else -1
         uses_f = any(k != fuse and getattr(f, "active", True) and not getattr(f, "uniform_acceleration", False)
                      for k, f in enumerate(forces))
-        limits = self.strain_limits or _NO_LIMITS
-        self._packed = ModelPacked(
-            tuple(packed), allocate(cat["point"], cat["pair"], cat["rank"]), collide.pack(self.colliders),
-            self.scripts.pack(), *limits, bool(self.colliders), bool(self.scripts), self.strain_limits is not None,
-            any(getattr(f, "velocity_dependent", True) for f in forces) or bool(self.colliders), fuse, uses_f)
+        limits = Limits(*self.strain_limits) if self.strain_limits is not None else _NO_LIMITS
+        flags = Flags(bool(self.colliders), bool(self.scripts), self.strain_limits is not None,
+                      any(getattr(f, "velocity_dependent", True) for f in forces) or bool(self.colliders), fuse, uses_f)
+        self._packed = ModelPacked(tuple(packed), allocate(cat["point"], cat["pair"], cat["rank"]),
+                                   collide.pack(self.colliders), self.scripts.pack(), limits, flags)
         self._packed_n = n
         self._python_group = forces[-1] if isinstance(forces[-1], PythonForces) else None  # keeps it alive
         return self._packed
@@ -208,39 +218,12 @@ class Model:
         self.changed()
 
 
-# -- what every frame loop does around a substep -------------------------------------------
-# inlined: a call would pass the packed model by value, reference-counting its arrays
+# -- the force evaluation every integrator uses --------------------------------------------
 @njit(inline="always")
-def total_force(model, x, v, m, inv_mass, t, f):
+def total_force(forces, colliders, flags, x, v, m, inv_mass, t, f):
     """Clear f, let every force add its share (Witkin's derivative loop), then let the
     colliders cancel the inward force of resting particles (which needs the total)."""
-    accumulate_all(model.forces, x, v, m, t, f)
-    if model.has_colliders:
-        collide.contact_forces(model.colliders, x, v, inv_mass, t, f)
-
-
-@njit(inline="always")
-def begin_frame(model, x, v, t0, h):
-    if model.has_colliders:
-        model.colliders.col_h[0] = h  # contact friction caps by the substep length
-    if model.has_scripts:
-        apply_scripts(model.scripts, x, v, t0)
-
-
-@njit(inline="always")
-def remember(model, x, x_prev):
-    """Keep the substep's start positions when colliders need the travelled segment."""
-    if model.has_colliders:
-        x_prev[:] = x
-
-
-@njit(inline="always")
-def end_substep(model, x_prev, x, v, inv_mass, t0, t1):
-    """Strain limits, then scripted tracks, then collisions (last, so that nothing ends a
-    substep inside a collider)."""
-    if model.has_strain_limit:
-        limit_strain(x, v, inv_mass, model.sl_first, model.sl_second, model.sl_rest, model.sl_limit, t1 - t0)
-    if model.has_scripts:
-        apply_scripts(model.scripts, x, v, t1)
-    if model.has_colliders:
-        collide.collide(model.colliders, x_prev, x, v, inv_mass, t0, t1)
+    f[:] = 0.0
+    each_accumulate(forces, x, v, m, t, f)
+    if flags.has_colliders:
+        collide.contact_forces(colliders, x, v, inv_mass, t, f)

@@ -32,7 +32,7 @@ __all__ = ["System", "ACTIONS"]
 
 @njit
 def _total_force(model, x, v, m, inv_mass, t, f):
-    total_force(model, x, v, m, inv_mass, t, f)
+    total_force(model.forces, model.colliders, model.flags, x, v, m, inv_mass, t, f)
 
 
 @njit

@@ -9,6 +9,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench import cloth_problem, throughput  # noqa: E402
 
+import pytest  # noqa: E402
+
+pytestmark = pytest.mark.slow  # runs the CLI or whole scenes: not in `make test-fast`
+
 
 def test_numpy_baseline_is_the_same_step_as_hairsim():
     n, dt = 32, cloth_problem.DT[32]

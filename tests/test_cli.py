@@ -5,6 +5,10 @@ import sys
 
 from hairsim.cli import main
 
+import pytest  # noqa: E402
+
+pytestmark = pytest.mark.slow  # runs the CLI or whole scenes: not in `make test-fast`
+
 
 def test_demo_prints_a_table_that_settles(capsys):
     assert main(["demo", "--frames", "30"]) == 0

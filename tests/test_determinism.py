@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # runs the CLI or whole scenes: not in `make test-fast`
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # runs the CLI or whole scenes: not in `make test-fast`
+
 ROOT = Path(__file__).resolve().parents[1]
 XVFB = shutil.which("xvfb-run")
 needs_x = pytest.mark.skipif(XVFB is None, reason="xvfb-run not installed (apt-get install xvfb)")

@@ -3,6 +3,10 @@
 import re
 from pathlib import Path
 
+import pytest  # noqa: E402
+
+pytestmark = pytest.mark.slow  # runs the CLI or whole scenes: not in `make test-fast`
+
 
 def test_readme_example_runs(capsys):
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text()

@@ -14,6 +14,8 @@ import pytest
 
 from tests.test_scenes import ROOT, hairsim
 
+pytestmark = pytest.mark.slow  # runs the CLI or whole scenes: not in `make test-fast`
+
 CHAIN = """
 [simulation]
 frames = {frames}
@@ -165,12 +167,6 @@ def test_kill_minus_9_then_resume_is_bit_identical(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (cut / "mesh" / "frame_00040.vtu").read_bytes() == (full / "mesh" / "frame_00040.vtu").read_bytes()
     assert json.loads((cut / "summary.json").read_text())["status"] == "completed"
-
-
-def test_scene_docs_are_generated_from_the_schema():
-    from hairsim.scene.schema import markdown
-
-    assert (ROOT / "docs" / "scenes.md").read_text() == markdown()
 
 
 def test_info_reports_what_a_mesh_becomes(tmp_path):

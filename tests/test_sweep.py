@@ -13,6 +13,8 @@ import pytest
 from hairsim.errors import SceneError
 from hairsim.sweep import parse_param, plan
 
+pytestmark = pytest.mark.slow  # runs the CLI or whole scenes: not in `make test-fast`
+
 ROOT = Path(__file__).resolve().parents[1]
 CHAIN = (ROOT / "scenes" / "hanging_chain.toml").read_text()
 

@@ -199,18 +199,20 @@ class AltitudePacked(NamedTuple):
     b0: int  # first rank row in the Jacobian blocks
 
 
-@njit
+@njit(inline="always")
 def _accumulate(force, x, v, m, t, f):
+    if force.idx.shape[0] == 0:
+        return
     _accumulate_altitude(x, v, force.idx, force.kind, force.rest, force.ks, force.kd, force.ptr, force.entry,
                          force.fa, f)
 
 
-@njit
+@njit(inline="always")
 def _energy(force, x, m, t):
     return _altitude_energy(x, force.idx, force.kind, force.rest, force.ks)
 
 
-@njit
+@njit(inline="always")
 def _jacobian(force, x, v, m, t, blocks):
     g, k, c = blocks.rank_g, blocks.rank_k, blocks.rank_c
     if force.idx.shape[0] >= PARALLEL_MIN_ITEMS:

@@ -107,12 +107,12 @@ class FieldPacked(NamedTuple):
     params: np.ndarray  # (1, PARAMS_WIDTH): kind, mode, coupling, then the kind's numbers
 
 
-@njit
+@njit(inline="always")
 def _accumulate(force, x, v, m, t, f):
     _field_forces(x, v, t, force.params, f)
 
 
-@njit
+@njit(inline="always")
 def _energy(force, x, m, t):
     return _field_energy(x, t, force.params)
 

@@ -28,7 +28,7 @@ def _accumulate_parallel(m, g, f):
         _add_one(i, m, g, f)
 
 
-@njit
+@njit(inline="always")
 def _accumulate(force, x, v, m, t, f):
     if f.shape[0] >= PARALLEL_MIN_ITEMS:
         _accumulate_parallel(m, force.g, f)
@@ -37,7 +37,7 @@ def _accumulate(force, x, v, m, t, f):
         _add_one(i, m, force.g, f)
 
 
-@njit
+@njit(inline="always")
 def _energy(force, x, m, t):
     g = force.g
     e = 0.0
@@ -46,7 +46,7 @@ def _energy(force, x, m, t):
     return e
 
 
-@njit
+@njit(inline="always")
 def _acceleration(force):
     return True, force.g[0], force.g[1], force.g[2]
 

@@ -28,7 +28,7 @@ class MousePacked(NamedTuple):
     b0: int  # first point row in the Jacobian blocks
 
 
-@njit
+@njit(inline="always")
 def _accumulate(force, x, v, m, t, f):
     for s in range(force.particle.shape[0]):
         i = force.particle[s]
@@ -39,7 +39,7 @@ def _accumulate(force, x, v, m, t, f):
         f[i, 2] += -ks * (x[i, 2] - p2) - kd * (v[i, 2] - w2)
 
 
-@njit
+@njit(inline="always")
 def _energy(force, x, m, t):
     e = 0.0
     for s in range(force.particle.shape[0]):
@@ -49,7 +49,7 @@ def _energy(force, x, m, t):
     return e
 
 
-@njit
+@njit(inline="always")
 def _jacobian(force, x, v, m, t, blocks):
     for s in range(force.particle.shape[0]):
         blocks.point_k[force.b0 + s] = force.ks[s]

@@ -16,7 +16,10 @@ A force is one module. It defines
 
 The verbs below dispatch on the packed type when a caller is compiled, so the solvers,
 the preconditioners and the stable-step estimate never name a force, and a new force
-touches no other file (its scene key aside).
+touches no other file (its scene key aside). The loops over all forces (``each_*``) are
+unrolled at compile time by recursion over the tuple, and every level is inlined after
+typing: a loop with a call per force (``literal_unroll``) passed each force's arrays
+through a call boundary and made a 32-particle strand 2x slower per substep.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from typing import Protocol
 import numpy as np
 from numba.extending import overload
 
-from .._jit import OVERLOAD_OPTIONS, Dispatch, literal_unroll, njit
+from .._jit import OVERLOAD_OPTIONS, Dispatch, njit
 from ..linalg.blocks import allocate
 
 ACCUMULATE = Dispatch("accumulate")
@@ -54,7 +57,8 @@ def register(cls, accumulate, energy=None, jacobian=None, acceleration=None, fus
     Signatures (``force`` is an instance of ``cls``; x, v, f (n, 3); m (n,) masses):
     accumulate(force, x, v, m, t, f); energy(force, x, m, t) -> float;
     jacobian(force, x, v, m, t, blocks); acceleration(force) -> (ok, ax, ay, az);
-    fused_kick_drift(force, x, v, f, use_f, a0, a1, a2, m, inv_mass, h) -> bool.
+    fused_kick_drift(force, x, v, f, use_f, a0, a1, a2, m, inv_mass, h) (called only for a
+    force whose Python-side ``fuses`` is true).
     Missing ones mean: no potential, no Jacobian (treated explicitly), not a uniform
     acceleration, no fused update.
     """
@@ -87,10 +91,10 @@ def acceleration(force):
 
 def fused_kick_drift(force, x, v, f, use_f, a0, a1, a2, m, inv_mass, h):
     """Symplectic Euler's kick and drift in the same pass that gathers ``force``:
-    v += h/m (m a + [f] + force), x += h v; False if ``force`` cannot (njit verb)."""
+    v += h/m (m a + [f] + force), x += h v (njit verb)."""
 
 
-@overload(accumulate, **{"jit_options": OVERLOAD_OPTIONS})
+@overload(accumulate, inline="always", jit_options=OVERLOAD_OPTIONS)
 def _accumulate(force, x, v, m, t, f):
     _known(force)
     fn = ACCUMULATE.find(force)
@@ -101,7 +105,7 @@ def _accumulate(force, x, v, m, t, f):
     return impl
 
 
-@overload(energy, **{"jit_options": OVERLOAD_OPTIONS})
+@overload(energy, inline="always", jit_options=OVERLOAD_OPTIONS)
 def _energy(force, x, m, t):
     _known(force)
     fn = ENERGY.find(force)
@@ -117,7 +121,7 @@ def _energy(force, x, m, t):
     return impl
 
 
-@overload(jacobian, **{"jit_options": OVERLOAD_OPTIONS})
+@overload(jacobian, inline="always", jit_options=OVERLOAD_OPTIONS)
 def _jacobian(force, x, v, m, t, blocks):
     _known(force)
     fn = JACOBIAN.find(force)
@@ -133,7 +137,7 @@ def _jacobian(force, x, v, m, t, blocks):
     return impl
 
 
-@overload(acceleration, **{"jit_options": OVERLOAD_OPTIONS})
+@overload(acceleration, inline="always", jit_options=OVERLOAD_OPTIONS)
 def _acceleration(force):
     _known(force)
     fn = ACCELERATION.find(force)
@@ -149,43 +153,94 @@ def _acceleration(force):
     return impl
 
 
-@overload(fused_kick_drift, **{"jit_options": OVERLOAD_OPTIONS})
+@overload(fused_kick_drift, inline="always", jit_options=OVERLOAD_OPTIONS)
 def _fused(force, x, v, f, use_f, a0, a1, a2, m, inv_mass, h):
     _known(force)
     fn = FUSED.find(force)
     if fn is None:
         def none(force, x, v, f, use_f, a0, a1, a2, m, inv_mass, h):
-            return False
+            pass
 
         return none
 
     def impl(force, x, v, f, use_f, a0, a1, a2, m, inv_mass, h):
-        return fn(force, x, v, f, use_f, a0, a1, a2, m, inv_mass, h)
+        fn(force, x, v, f, use_f, a0, a1, a2, m, inv_mass, h)
 
     return impl
 
 
-# -- the loops over all forces (Witkin's derivative evaluation) ------------------------------
+# -- the loops over all forces (Witkin's derivative evaluation), unrolled -----------------
+def each_accumulate(forces, x, v, m, t, f):
+    """Let every force of the tuple add its share to f, in order (njit)."""
+
+
+def each_energy(forces, x, m, t):
+    """The sum of the forces' potentials (njit)."""
+
+
+def each_jacobian(forces, x, v, m, t, blocks):
+    """Let every force write its Jacobian rows (njit)."""
+
+
+@overload(each_accumulate, jit_options=OVERLOAD_OPTIONS)
+def _each_accumulate(forces, x, v, m, t, f):
+    if len(forces) == 0:
+        def done(forces, x, v, m, t, f):
+            pass
+
+        return done
+
+    def impl(forces, x, v, m, t, f):
+        accumulate(forces[0], x, v, m, t, f)
+        each_accumulate(forces[1:], x, v, m, t, f)
+
+    return impl
+
+
+@overload(each_energy, jit_options=OVERLOAD_OPTIONS)
+def _each_energy(forces, x, m, t):
+    if len(forces) == 0:
+        def done(forces, x, m, t):
+            return 0.0
+
+        return done
+
+    def impl(forces, x, m, t):
+        return energy(forces[0], x, m, t) + each_energy(forces[1:], x, m, t)
+
+    return impl
+
+
+@overload(each_jacobian, jit_options=OVERLOAD_OPTIONS)
+def _each_jacobian(forces, x, v, m, t, blocks):
+    if len(forces) == 0:
+        def done(forces, x, v, m, t, blocks):
+            pass
+
+        return done
+
+    def impl(forces, x, v, m, t, blocks):
+        jacobian(forces[0], x, v, m, t, blocks)
+        each_jacobian(forces[1:], x, v, m, t, blocks)
+
+    return impl
+
+
 @njit
 def accumulate_all(forces, x, v, m, t, f):
     """Clear f and let every force add its share, in order."""
     f[:] = 0.0
-    for force in literal_unroll(forces):
-        accumulate(force, x, v, m, t, f)
+    each_accumulate(forces, x, v, m, t, f)
 
 
 @njit
 def energy_all(forces, x, m, t):
-    e = 0.0
-    for force in literal_unroll(forces):
-        e += energy(force, x, m, t)
-    return e
+    return each_energy(forces, x, m, t)
 
 
 @njit
 def jacobian_all(forces, x, v, m, t, blocks):
-    for force in literal_unroll(forces):
-        jacobian(force, x, v, m, t, blocks)
+    each_jacobian(forces, x, v, m, t, blocks)
 
 
 # -- Python-side use of a built-in force (tests, small tools): pack and run its kernels -----

@@ -191,18 +191,20 @@ class SpringsPacked(NamedTuple):
     b0: int  # first pair row in the Jacobian blocks
 
 
-@njit
+@njit(inline="always")
 def _accumulate(force, x, v, m, t, f):
+    if force.first.shape[0] == 0:
+        return  # (the attached springs of most runs): no call at all
     _accumulate_springs(x, v, force.first, force.second, force.rest, force.ks, force.kd, force.ptr, force.edge,
                         force.fs, f)
 
 
-@njit
+@njit(inline="always")
 def _energy(force, x, m, t):
     return _spring_energy(x, force.first, force.second, force.rest, force.ks)
 
 
-@njit
+@njit(inline="always")
 def _jacobian(force, x, v, m, t, blocks):
     d, k, kx, c = blocks.pair_d, blocks.pair_k, blocks.pair_kx, blocks.pair_c
     if force.first.shape[0] >= PARALLEL_MIN_ITEMS:
@@ -212,13 +214,10 @@ def _jacobian(force, x, v, m, t, blocks):
         _jacobian_one(x, force.first, force.second, force.rest, force.ks, force.kd, d, k, kx, c, force.b0 + s, s)
 
 
-@njit
+@njit(inline="always")
 def _fused(force, x, v, f, use_f, a0, a1, a2, m, inv_mass, h):
-    if force.ptr.shape[0] <= 1:
-        return False
     _spring_pass(x, v, force.first, force.second, force.rest, force.ks, force.kd, force.fs)
     _gather_kick_drift(x, v, f, use_f, a0, a1, a2, m, force.fs, force.ptr, force.edge, inv_mass, h)
-    return True
 
 
 register(SpringsPacked, _accumulate, _energy, _jacobian, fused_kick_drift=_fused)

@@ -24,9 +24,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import njit
-from ..forces.protocol import jacobian_all
+from ..forces.protocol import each_jacobian
 from ..linalg import pcg
-from ..linalg.blocks import apply
 from ..model import total_force
 from .protocol import CAPPED, ITERATIONS, RESIDUAL, register
 
@@ -50,16 +49,15 @@ class ImplicitWork(NamedTuple):
 
 
 @njit
-def _solve(integ, model, work, x, v, m, inv_mass, t, hb, hk, dv, stats):
+def _solve(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, hb, hk, dv, stats):
     """Solve (M + hb C + hk K) dv = hb f - hk K v at (x, v, t), K along the spring
     directions only for Selle; dv is the warm start and the result."""
-    blocks = model.blocks
     free = inv_mass > 0.0
-    total_force(model, x, v, m, inv_mass, t, work.f)
-    jacobian_all(model.forces, x, v, m, t, blocks)
+    total_force(forces, colliders, flags, x, v, m, inv_mass, t, work.f)
+    each_jacobian(forces, x, v, m, t, blocks)
     if integ.selle:
         blocks.pair_kx[:] = 0.0  # the paper's spring force: stiffness along d only
-    apply(blocks, m, False, hk, 0.0, v, work.ap)
+    pcg.product(blocks, m, False, hk, 0.0, v, work.ap, integ.plan)
     n = x.shape[0]
     for i in range(n):
         for c in range(3):
@@ -73,12 +71,12 @@ def _solve(integ, model, work, x, v, m, inv_mass, t, hb, hk, dv, stats):
     return free
 
 
-@njit
-def _step(integ, model, work, x, v, m, inv_mass, t, h, stats):
+@njit(inline="always")
+def _step(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, h, stats):
     # backward Euler: the whole step; Selle: 1. the velocity half step at x0
     hb, hk = (0.5 * h, 0.5 * h * h) if integ.selle else (h, h * h)
     dv = work.dv
-    free = _solve(integ, model, work, x, v, m, inv_mass, t, hb, hk, dv, stats)
+    free = _solve(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, hb, hk, dv, stats)
     # the positions with the new (Selle: half-step) velocity; limits, scripts and
     # collisions then adjust both
     for i in range(x.shape[0]):
@@ -88,13 +86,14 @@ def _step(integ, model, work, x, v, m, inv_mass, t, h, stats):
                 x[i, c] += h * v[i, c]
 
 
-@njit
-def _finish(integ, model, work, x, v, m, inv_mass, t, h, stats):
+@njit(inline="always")
+def _finish(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, h, stats):
     if not integ.selle:
         return
     # Selle 3. the velocity update: the second half step at x1
     dv = work.dv2
-    free = _solve(integ, model, work, x, v, m, inv_mass, t, 0.5 * h, 0.5 * h * h, dv, stats)
+    free = _solve(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, 0.5 * h, 0.5 * h * h, dv,
+                  stats)
     for i in range(x.shape[0]):
         if free[i]:
             for c in range(3):

@@ -52,8 +52,8 @@ def _stage_point(tab, work, x, v, h, i):
                 tv[p, q] = tv[p, q] + ah * work.kv[j, p, q]
 
 
-@njit
-def _step(tab, model, work, x, v, m, inv_mass, t, h, stats):
+@njit(inline="always")
+def _step(tab, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, h, stats):
     s = tab.c.shape[0]
     n = x.shape[0]
     for i in range(s):
@@ -62,7 +62,7 @@ def _step(tab, model, work, x, v, m, inv_mass, t, h, stats):
         else:
             _stage_point(tab, work, x, v, h, i)
             px, pv = work.tx, work.tv
-        total_force(model, px, pv, m, inv_mass, t + tab.c[i] * h, work.f)
+        total_force(forces, colliders, flags, px, pv, m, inv_mass, t + tab.c[i] * h, work.f)
         for p in range(n):
             for q in range(3):
                 work.kx[i, p, q] = pv[p, q]

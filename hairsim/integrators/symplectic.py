@@ -15,7 +15,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._jit import PARALLEL_MIN_ITEMS, literal_unroll, njit, pnjit, prange
+from numba.extending import overload
+
+from .._jit import OVERLOAD_OPTIONS, PARALLEL_MIN_ITEMS, njit, pnjit, prange
 from ..forces.protocol import accumulate, acceleration, fused_kick_drift
 from ..model import total_force
 from .protocol import register
@@ -76,49 +78,81 @@ class VerletWork(NamedTuple):
     valid: np.ndarray  # (1,) bool: f holds the force at the current state
 
 
-@njit
-def _fused_step(model, f, x, v, m, inv_mass, t, h, uses_f):
+def _others(forces, j, fuse, uses_f, x, v, m, t, f):
+    """Accumulate every force but the fused one and the uniform accelerations into f;
+    return the sum of the uniform accelerations (njit, unrolled)."""
+
+
+def _fuse(forces, j, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h):
+    """Run the fused kick-drift of force number ``fuse`` (njit, unrolled)."""
+
+
+@overload(_others, jit_options=OVERLOAD_OPTIONS)
+def _others_impl(forces, j, fuse, uses_f, x, v, m, t, f):
+    if len(forces) == 0:
+        def done(forces, j, fuse, uses_f, x, v, m, t, f):
+            return 0.0, 0.0, 0.0
+
+        return done
+
+    def impl(forces, j, fuse, uses_f, x, v, m, t, f):
+        a0, a1, a2 = 0.0, 0.0, 0.0
+        if j != fuse:
+            ok, g0, g1, g2 = acceleration(forces[0])
+            if ok:
+                a0, a1, a2 = g0, g1, g2
+            elif uses_f:
+                accumulate(forces[0], x, v, m, t, f)
+        r0, r1, r2 = _others(forces[1:], j + 1, fuse, uses_f, x, v, m, t, f)
+        return a0 + r0, a1 + r1, a2 + r2
+
+    return impl
+
+
+@overload(_fuse, jit_options=OVERLOAD_OPTIONS)
+def _fuse_impl(forces, j, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h):
+    if len(forces) == 0:
+        def done(forces, j, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h):
+            pass
+
+        return done
+
+    def impl(forces, j, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h):
+        if j == fuse:
+            fused_kick_drift(forces[0], x, v, f, uses_f, a0, a1, a2, m, inv_mass, h)
+        _fuse(forces[1:], j + 1, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h)
+
+    return impl
+
+
+@njit(inline="always")
+def _fused_step(forces, fuse, f, x, v, m, inv_mass, t, h, uses_f):
     """Uniform accelerations (gravity) and the fusing force go into one pass over the
     particles; every other force is accumulated into f first."""
-    a0, a1, a2 = 0.0, 0.0, 0.0
     if uses_f:
         f[:] = 0.0
-    j = 0
-    for force in literal_unroll(model.forces):
-        if j != model.fuse:
-            ok, g0, g1, g2 = acceleration(force)
-            if ok:
-                a0 += g0
-                a1 += g1
-                a2 += g2
-            elif uses_f:
-                accumulate(force, x, v, m, t, f)
-        j += 1
-    j = 0
-    for force in literal_unroll(model.forces):
-        if j == model.fuse:
-            fused_kick_drift(force, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h)
-        j += 1
+    a0, a1, a2 = _others(forces, 0, fuse, uses_f, x, v, m, t, f)
+    _fuse(forces, 0, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h)
 
 
-@njit
-def _symplectic_euler(integ, model, work, x, v, m, inv_mass, t, h, stats):
-    if model.fuse >= 0:
-        _fused_step(model, work.f, x, v, m, inv_mass, t, h, model.fuse_uses_f)
+@njit(inline="always")
+def _symplectic_euler(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, h, stats):
+    if flags.fuse >= 0:
+        _fused_step(forces, flags.fuse, work.f, x, v, m, inv_mass, t, h, flags.fuse_uses_f)
     else:
-        total_force(model, x, v, m, inv_mass, t, work.f)
+        total_force(forces, colliders, flags, x, v, m, inv_mass, t, work.f)
         _kick_drift(x, v, work.f, inv_mass, h)
 
 
-@njit
-def _verlet(integ, model, work, x, v, m, inv_mass, t, h, stats):
+@njit(inline="always")
+def _verlet(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, h, stats):
     f = work.f
-    if not work.valid[0] or model.velocity_dependent or model.has_scripts:
+    if not work.valid[0] or flags.velocity_dependent or flags.has_scripts:
         # f(x_n, v_n), not f(x_n, v_half); also after scripts or collisions moved x, v
-        total_force(model, x, v, m, inv_mass, t, f)
+        total_force(forces, colliders, flags, x, v, m, inv_mass, t, f)
     _kick(v, f, inv_mass, 0.5 * h)
     _drift(x, v, h)
-    total_force(model, x, v, m, inv_mass, t + h, f)
+    total_force(forces, colliders, flags, x, v, m, inv_mass, t + h, f)
     _kick(v, f, inv_mass, 0.5 * h)
     work.valid[0] = True
 

@@ -52,7 +52,7 @@ def test_hanging_chain_with_heavy_tip_stretches_by_mass_below_g_over_ks():
 
 
 def test_implicit_energy_never_increases_without_external_work():
-    body = build_hair(validate(helix_strands([[0, 0, 0]], segments=15, radius=0.02)), stretch=40.0, damping=0.0)
+    body = build_hair(validate(helix_strands([[0, 0, 0]], segments=15, radius=0.02)), stretch_stiffness=40.0, damping=0.0)
     asm = assemble([body], gravity=(0, 0, -G))
     system = asm.system
     e = [system.energy()]
@@ -69,7 +69,7 @@ def test_cloth_64_at_realistic_mass_hangs_from_two_corners_at_h_1_60(name):
     top = cloth_grid(n, n, 1.0, 1.0)
     top.points[:, 2] = top.points[:, 1]  # hang it vertically, in the x-z plane
     top.points[:, 1] = 0.0
-    body = build_cloth(validate(top), density=0.15, stretch=2000.0, bend=2.0, damping=0.05)
+    body = build_cloth(validate(top), density=0.15, stretch_stiffness=2000.0, bending_stiffness=1e-5, damping=2.5e-5)
     pins = [n * (n - 1), n * n - 1]  # the two top corners
     body.nailed = np.array(pins)
     asm = assemble([body])

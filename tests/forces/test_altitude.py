@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hairsim.forces.altitude import EDGE_EDGE, POINT_FACE, AltitudeSprings, tetrahedron_terms
-from tests.test_forces import fd_force, force_of
+from tests.forces.test_forces import fd_force, force_of
 
 RNG = np.random.default_rng(11)
 REGULAR = np.array([[1.0, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) * 0.1
