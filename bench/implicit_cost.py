@@ -31,7 +31,7 @@ def cloth():
     top = cloth_grid(n, n, 1.0, 1.0)
     top.points[:, 2] = top.points[:, 1]
     top.points[:, 1] = 0.0
-    body = build_cloth(validate(top), density=0.15, stretch=2000.0, bend=2.0, damping=0.05)
+    body = build_cloth(validate(top), density=0.15, stretch_stiffness=2000.0, bending_stiffness=1e-5, damping=2.5e-5)
     body.nailed = np.array([n * (n - 1), n * n - 1])
     return assemble([body]), body.springs["stretch"]
 

@@ -59,7 +59,11 @@ def implicit_cloth():
     top = cloth_grid(n, n, 1.0, 1.0)
     top.points[:, 2] = top.points[:, 1]
     top.points[:, 1] = 0.0
-    body = build_cloth(validate(top), density=0.15, stretch=2000.0, bend=2.0, damping=0.05)
+    try:  # the moduli of issue 14, or the spring constants of revisions before it
+        body = build_cloth(validate(top), density=0.15, stretch_stiffness=2000.0, bending_stiffness=1e-5,
+                           damping=2.5e-5)
+    except (TypeError, ValueError):
+        body = build_cloth(validate(top), density=0.15, stretch=2000.0, bend=2.0, damping=0.05)
     body.nailed = np.array([n * (n - 1), n * n - 1])
     return _assemble([body])
 

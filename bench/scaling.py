@@ -35,7 +35,7 @@ DT = 1e-5  # small enough for every size below at these stiffnesses
 
 
 def cloth(n):
-    body = build_cloth(validate(cloth_grid(n, n, 1.0, 1.0)), density=0.15, stretch=200.0, bend=0.2)
+    body = build_cloth(validate(cloth_grid(n, n, 1.0, 1.0)), density=0.15, stretch_stiffness=200.0, bending_stiffness=1e-5)
     body.nailed = np.array([n * (n - 1), n * n - 1])
     return assemble([body]).system
 
@@ -44,7 +44,7 @@ def hair(strands):
     g = int(np.ceil(np.sqrt(strands)))
     roots = np.stack(np.meshgrid(np.linspace(-0.2, 0.2, g), np.linspace(-0.2, 0.2, g)), -1).reshape(-1, 2)[:strands]
     roots = np.concatenate([roots, np.zeros((strands, 1))], 1)
-    body = build_hair(validate(helix_strands(roots, length=0.3, segments=31, radius=0.01)), stretch=5.0, bend=0.2)
+    body = build_hair(validate(helix_strands(roots, length=0.3, segments=31, radius=0.01)), stretch_stiffness=5.0)
     return assemble([body], drag=1e-4).system
 
 

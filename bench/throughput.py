@@ -156,8 +156,8 @@ def volume_system(k=20):
     from hairsim.mesh import build_volume, validate
     from hairsim.mesh.generators import tet_box
 
-    body = build_volume(validate(tet_box(k, size=(0.2, 0.2, 0.2))), density=1000.0, stretch=2e4, altitude=2e4,
-                        damping=2.0)
+    body = build_volume(validate(tet_box(k, size=(0.2, 0.2, 0.2))), density=1000.0, youngs_modulus=2e5,
+                        damping=1e-3)
     body.nailed = np.arange(k + 1)  # one bottom edge row
     return assemble([body]).system
 

@@ -54,7 +54,7 @@ def strand():
 
 
 def cloth():
-    body = build_cloth(validate(cloth_grid(32, 32)), density=0.15, stretch=2000.0, bend=5.0, damping=0.02)
+    body = build_cloth(validate(cloth_grid(32, 32)), density=0.15, stretch_stiffness=2000.0, bending_stiffness=1e-5, damping=1e-5)
     body.nailed = np.array([32 * 31, 32 * 32 - 1])
     return assemble([body]).system
 

@@ -94,7 +94,7 @@ def test_cloth_draped_over_a_sphere_never_enters_it():
     top = cloth_grid(20, 20, 1.0, 1.0)
     top.points[:, :2] -= 0.5
     top.points[:, 2] = 0.4
-    body = build_cloth(validate(top), density=0.2, stretch=500.0, bend=1.0, damping=0.01)
+    body = build_cloth(validate(top), density=0.2, stretch_stiffness=500.0, bending_stiffness=1e-5, damping=2e-5)
     sphere = Sphere(center=(0.0, 0.0, 0.0), radius=r, friction=0.3, eps=eps)
     asm = assemble([body], drag=1e-4)
     asm.system.colliders.append(sphere)
@@ -111,8 +111,9 @@ def test_cloth_draped_over_a_sphere_never_enters_it():
 
 def test_moving_sphere_pushes_every_hair_particle_out():
     roots = np.stack([np.linspace(-0.1, 0.1, 5), np.zeros(5), np.zeros(5)], axis=1)
-    body = build_hair(validate(straight_strands(roots, length=0.3, segments=15)), straight_angle=0.0)
-    asm = assemble([body], drag=1e-4)
+    body = build_hair(validate(straight_strands(roots, length=0.3, segments=15)), stretch_stiffness=2.0,
+                      bending_stiffness=1e-6, twist_stiffness=1e-6, damping=1e-5)
+    asm = assemble([body], drag=0.5)
     r = 0.06
     sphere = Sphere(center=(-0.4, 0.0, -0.2), radius=r, times=(0.0, 1.0), centers=((-0.4, 0, -0.2), (0.4, 0, -0.2)))
     asm.system.colliders.append(sphere)

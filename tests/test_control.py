@@ -51,7 +51,7 @@ def test_keyframed_particle_follows_its_path_exactly(name):
 
 def test_rigid_roots_move_the_strand_which_follows_with_bounded_lag():
     top = validate(helix_strands([[0, 0, 0]], direction=(0, 0, -1), length=0.2, segments=12, radius=0.01))
-    body = build_hair(top, stretch=20.0, bend=0.5, torsion=0.2, altitude=0.2, damping=1e-4)
+    body = build_hair(top, stretch_stiffness=20.0, bending_stiffness=1e-7, twist_stiffness=1e-7, damping=5e-6)
     asm = assemble([body], drag=2e-4)
     system = asm.system
     roots = np.flatnonzero(system.state.inv_mass == 0)

@@ -1,6 +1,7 @@
 """Force objects: each a frozen dataclass of arrays plus module-level njit kernels,
 registered with ``protocol`` (see there for what a force provides)."""
 
+from .air import AirDrag
 from .altitude import AltitudeSprings
 from .drag import Drag
 from .fields import Attractor, Vortex, Wind
@@ -10,5 +11,5 @@ from .protocol import Force
 from .python import PythonForces, is_builtin
 from .springs import Springs
 
-__all__ = ["AltitudeSprings", "Force", "Gravity", "Drag", "MouseSprings", "PythonForces", "Springs", "Wind",
+__all__ = ["AirDrag", "AltitudeSprings", "Force", "Gravity", "Drag", "MouseSprings", "PythonForces", "Springs", "Wind",
            "Vortex", "Attractor", "is_builtin"]

@@ -1,4 +1,7 @@
-"""Viscous drag, f = -k v (Witkin, "Forces: Viscous Drag"). Dissipative: no potential."""
+"""Viscous drag in proportion to mass, f = -k m v (Witkin, "Forces: Viscous Drag", with
+the coefficient per unit mass so that it is a rate [1/s] and means the same at any mesh
+resolution: a particle falls at terminal speed g / k). Dissipative: no potential. Drag of
+the air on a surface or a strand is ``hairsim.forces.air``."""
 
 from __future__ import annotations
 
@@ -12,27 +15,27 @@ from .protocol import Builtin, register
 
 
 class DragPacked(NamedTuple):
-    k_global: float  # [N s/m] on every particle
-    k: np.ndarray  # (n0,) [N s/m] more on the first n0 particles
+    k_global: float  # [1/s] on every particle
+    k: np.ndarray  # (n0,) [1/s] more on the first n0 particles
     b0: int  # first point row in the Jacobian blocks
 
 
-@njit
+@njit(inline="always")
 def _accumulate(force, x, v, m, t, f):
     k, n0 = force.k, force.k.shape[0]
     for i in range(v.shape[0]):
-        ki = force.k_global + (k[i] if i < n0 else 0.0)
+        ki = (force.k_global + (k[i] if i < n0 else 0.0)) * m[i]
         for c in range(3):
             f[i, c] -= ki * v[i, c]
 
 
-@njit
+@njit(inline="always")
 def _jacobian(force, x, v, m, t, blocks):
     k, n0 = force.k, force.k.shape[0]
     for i in range(x.shape[0]):
         r = force.b0 + i
         blocks.point_k[r] = 0.0
-        blocks.point_c[r] = force.k_global + (k[i] if i < n0 else 0.0)
+        blocks.point_c[r] = (force.k_global + (k[i] if i < n0 else 0.0)) * m[i]
 
 
 register(DragPacked, _accumulate, jacobian=_jacobian)
@@ -40,12 +43,12 @@ register(DragPacked, _accumulate, jacobian=_jacobian)
 
 @dataclass(frozen=True)
 class Drag(Builtin):
-    """Viscous drag against still air.
+    """Mass-proportional viscous drag, f = -k m v.
 
     Attributes
     ----------
     k : float or ndarray (n0,) float64
-        Drag coefficient [N s/m]: a scalar acts on every particle, including ones created
+        Drag rate [1/s]: a scalar acts on every particle, including ones created
         later; an array gives the first n0 particles their own coefficients.
     """
 

@@ -36,6 +36,10 @@ class Body:
     notes : list of str
     v0 : ndarray (n, 3) float64 or None
         Initial velocities [m/s] (None: at rest).
+    air_drag : ndarray (n,) float64 or None
+        Air-drag coefficient of each particle [N s/m] (``hairsim.forces.air``), or None.
+    air_normal : bool
+        The air acts on the normal component only (cloth: on the "triangle" cells).
     """
 
     name: str
@@ -50,6 +54,8 @@ class Body:
     strands: list = field(default_factory=list)
     notes: list = field(default_factory=list)
     v0: np.ndarray | None = None  # initial velocities (n, 3) [m/s], or None (at rest)
+    air_drag: np.ndarray | None = None
+    air_normal: bool = False
 
     @property
     def n(self) -> int:

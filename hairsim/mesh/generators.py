@@ -121,17 +121,19 @@ def cloth_grid(nx, ny, width=1.0, height=1.0):
 
 
 def tet_box(k, size=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0)):
-    """A box of k^3 cubes, each split into the 6 Kuhn tetrahedra along its main diagonal
-    (consistent across neighbours: every shared face gets the same diagonal)."""
+    """A box of k^3 cubes (or kx x ky x kz cells for k a triple), each split into the 6
+    Kuhn tetrahedra along its main diagonal (consistent across neighbours: every shared
+    face gets the same diagonal)."""
     from .topology import Topology
 
-    if k < 1:
-        raise ValueError("tet_box needs k >= 1")
+    counts = np.broadcast_to(np.asarray(k, dtype=np.int64), (3,))
+    if np.any(counts < 1):
+        raise ValueError("tet_box needs k >= 1 cells along each axis")
     size = np.asarray(size, dtype=np.float64)
-    g = np.stack(np.meshgrid(*[np.arange(k + 1)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    x = np.asarray(origin, dtype=np.float64) + g * size / k
-    index = lambda i, j, l: (i * (k + 1) + j) * (k + 1) + l
-    cube = np.stack(np.meshgrid(*[np.arange(k)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    g = np.stack(np.meshgrid(*[np.arange(c + 1) for c in counts], indexing="ij"), -1).reshape(-1, 3)
+    x = np.asarray(origin, dtype=np.float64) + g * size / counts
+    index = lambda i, j, l: (i * (counts[1] + 1) + j) * (counts[2] + 1) + l
+    cube = np.stack(np.meshgrid(*[np.arange(c) for c in counts], indexing="ij"), -1).reshape(-1, 3)
     unit = np.eye(3, dtype=np.int64)
     tets = []
     for perm in ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)):

@@ -1,33 +1,38 @@
-"""Hair: segments become strands of springs (Selle, Lentine & Fedkiw 2008).
+"""Hair: segments become strands of springs calibrated from the rod's moduli.
 
-Each strand is ordered root to tip and gets, on its particles p_0 .. p_{L-1}:
+A strand is a Kirchhoff rod with stretching stiffness EA [N], bending stiffness EI
+[N m^2] and twisting stiffness GJ [N m^2] (``hairsim.mesh.material.rod_moduli``). It is
+built from Witkin's damped springs and Selle, Lentine & Fedkiw's (2008) altitude springs,
+with every constant derived from the moduli and the local segment lengths, so that a
+refined strand converges to the rod (a cantilever's droop to Euler-Bernoulli's w L^4 /
+(8 EI) at second order, its large deflection to the elastica: tests/mesh/test_hair.py).
 
-* edge (stretch) springs (k, k+1), bending springs (k, k+2), torsion springs (k, k+3);
-* altitude springs on every implied tetrahedron (p_k .. p_{k+3}): 4 point-face and 3
-  edge-edge terms (``hairsim.forces.altitude``); terms of collinear tetrahedra have no
-  direction and are dropped.
+Each segment j (p_j, p_j+1), length D_j, gets one virtual particle
 
-Virtual particles (straight strands). Where a joint is within ``straight_angle`` (4 deg)
-of collinear the tetrahedra around it are degenerate and the bending springs resist
-bending only to second order (a straight strand would hang like a chain). Every
-segment touching such a joint gets a virtual particle q_k at its midpoint, offset by
-``virtual_offset`` x the segment length along a direction perpendicular to the strand
-that turns 90 degrees about the strand from one virtual particle to the next (the
-reference direction is parallel-transported along the strand). They form a truss:
+    q_j = p_j + D_j / 2 e_j,
 
-* q_k - p_k, q_k - p_{k+1} and q_k - q_{k+1}: bending family;
-* p_k - q_{k+1} and q_k - p_{k+2}: torsion family;
-* altitude springs on (p_k, q_k, p_{k+1}, q_{k+1}) and (q_k, p_{k+1}, q_{k+1}, p_{k+2}),
-  which are never degenerate thanks to the 90 degree turn.
+with e_j a unit normal that is parallel-transported along the strand and turned 90
+degrees about it from one segment to the next, so the triangles (p_j, p_j+1, q_j) are
+material frames that alternate between two perpendicular planes. Springs:
 
-Bending the strand now stretches truss members to first order, so a straight strand
-stands up to bending and torsion. Virtual particles take a third of their segment's mass
-(the total is unchanged); they are simulated but never written out.
+* stretch (p_j, p_j+1): ks = EA / D_j;
+* frame (q_j, p_j) and (q_j, p_j+1): ks = 64 (EI + GJ) / D_j^3 and 80 (EI + GJ) / D_j^3,
+  which hold each frame triangle's shape without limiting the step more than bending;
+* at every joint i (between segments i-1 and i, Voronoi length l_i), three altitude
+  springs: bending point-face (p_i+1; p_i-1, p_i, q_i-1) with ks = EI / (l_i D_i^2) and
+  (p_i-1; p_i, p_i+1, q_i) with ks = EI / (l_i D_i-1^2), one per bending plane, and a
+  twisting edge-edge term (q_i-1, q_i; p_i-1, p_i) with
+  ks = 128 GJ (EI + GJ) / (D^3 (4 EI + 3 GJ)), D^3 = D_i-1 D_i l_i.
 
-Stiffness is given per family as a force [N] (the stiffness of a unit strain), and each
-spring gets ks = k_family / L, kd = damping / L, with L its rest length (for altitude
-springs the mean edge length of the tetrahedron), so a strand's response to strain is
-the same at any resolution (the 1/L scaling of Selle et al.'s springs).
+Every spring is damped in proportion, kd = damping x ks (Rayleigh, ``damping`` [s]).
+Masses: a quarter of each segment's mass to its virtual particle (simulated, never
+written out) and to its first end, half to its second end, which keeps the segment's
+centre of mass at its midpoint.
+
+Clamped roots (``clamp_root``, the default): a nailed ghost segment continues the strand
+one segment behind the root, with its own nailed virtual particle, and the root joint is
+a joint like any other with half a Voronoi length (the trapezoid rule that makes the
+clamp second order). Unclamped roots are hinges (the root alone is nailed).
 """
 
 from __future__ import annotations
@@ -37,14 +42,26 @@ import numpy as np
 from .body import Body
 from ..errors import MeshError
 from ..forces import AltitudeSprings, Springs
-from ..forces.altitude import tetrahedron_terms
-from .mass import lump, segment_lengths
-from .material import merge
+from ..forces.altitude import EDGE_EDGE, POINT_FACE
+from .material import PRESETS, merge, rod_moduli
 from .topology import Topology
 
 ROOTS = ("lowest", "highest", "top", "bottom")
-DEFAULTS = dict(stretch=50.0, bend=2.0, torsion=1.0, altitude=1.0, damping=2e-4,
-                straight_angle=4.0, virtual_offset=0.5)
+_HAIR = PRESETS["human_hair"]
+_AREA = np.pi * _HAIR["radius"] ** 2
+DEFAULT_LINEAR_DENSITY = _HAIR["density"] * _AREA  # kg/m, the human_hair preset
+# The human_hair preset's rod moduli, and damping, air drag (see docs/scenes.md)
+ROD_DEFAULTS = dict(stretch_stiffness=_HAIR["youngs_modulus"] * _AREA,
+                    bending_stiffness=_HAIR["youngs_modulus"] * np.pi * _HAIR["radius"] ** 4 / 4,
+                    twist_stiffness=_HAIR["shear_modulus"] * np.pi * _HAIR["radius"] ** 4 / 2)
+DEFAULTS = dict(stretch_stiffness=None, bending_stiffness=None, twist_stiffness=None, youngs_modulus=None,
+                shear_modulus=None, radius=None, damping=1e-4, air_drag=2e-4)
+
+
+def air_drag_coefficients(masses, density, air_drag, n_written):
+    """Per-particle drag coefficients [N s/m] of ``air_drag`` per unit length [N s/m^2]:
+    each particle's share of the strand's length (its mass over the linear density)."""
+    return air_drag * masses / density
 
 
 def order_strands(lines: np.ndarray, x: np.ndarray, root: str = "lowest", source: str = "") -> list:
@@ -98,119 +115,132 @@ def _rotate(v, axis, angle):
     return v * np.cos(angle) + np.cross(axis, v) * np.sin(angle) + axis * np.dot(axis, v) * (1 - np.cos(angle))
 
 
-def _virtual_particles(p, straight_angle, offset):
-    """For one strand's positions p (L, 3): which segments get a virtual particle, and where."""
+def frames(p):
+    """Unit normals e_j (s, 3) of one strand's segments: parallel-transported from a
+    perpendicular of the first tangent, turned a further 90 degrees per segment."""
     seg = np.diff(p, axis=0)
-    length = np.linalg.norm(seg, axis=1)
-    t = seg / length[:, None]
-    cosang = np.einsum("ij,ij->i", t[:-1], t[1:])
-    straight_joint = cosang > np.cos(np.radians(straight_angle))  # joint k+1 between seg k, k+1
-    need = np.zeros(len(seg), bool)
-    need[:-1] |= straight_joint
-    need[1:] |= straight_joint
-    normal = _perpendicular(t[0])
-    positions, turn = {}, 0
-    for k in range(len(seg)):
-        if k:  # parallel transport of the reference direction from t[k-1] to t[k]
+    t = seg / np.linalg.norm(seg, axis=1)[:, None]
+    ref = _perpendicular(t[0])
+    out = np.empty_like(t)
+    for k in range(len(t)):
+        if k:  # parallel transport of the reference from t[k-1] to t[k]
             axis = np.cross(t[k - 1], t[k])
             s = np.linalg.norm(axis)
             if s > 1e-12:
-                normal = _rotate(normal, axis / s, np.arctan2(s, np.dot(t[k - 1], t[k])))
-            normal -= np.dot(normal, t[k]) * t[k]
-            normal /= np.linalg.norm(normal)
-        if need[k]:
-            direction = _rotate(normal, t[k], turn * np.pi / 2)
-            positions[k] = 0.5 * (p[k] + p[k + 1]) + offset * length[k] * direction
-            turn += 1
-        else:
-            turn = 0
-    return positions
+                ref = _rotate(ref, axis / s, np.arctan2(s, np.dot(t[k - 1], t[k])))
+            ref -= np.dot(ref, t[k]) * t[k]
+            ref /= np.linalg.norm(ref)
+        out[k] = _rotate(ref, t[k], (k % 4) * np.pi / 2)
+    return out
 
 
-def _springs(x, pairs, k, damping):
-    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    rest = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
-    return Springs(pairs, rest, k / rest if len(rest) else rest, damping / rest if len(rest) else rest)
+class _Strands:
+    """Accumulates the particles and spring terms of all strands (global indices)."""
+
+    def __init__(self, x_real):
+        self.x = [np.asarray(x_real, dtype=np.float64)]
+        self.n = len(x_real)
+        self.mass = np.zeros(self.n)
+        self.extra_mass = []
+        self.stretch, self.frame, self.alt, self.nailed = [], [], [], []
+
+    def add(self, position, mass) -> int:
+        self.x.append(np.asarray(position, dtype=np.float64).reshape(1, 3))
+        self.extra_mass.append(mass)
+        self.n += 1
+        return self.n - 1
+
+    def strand(self, s, pts, rho, ea, ei, gj, clamp):
+        seg = np.diff(pts, axis=0)
+        d = np.linalg.norm(seg, axis=1)
+        e = frames(pts)
+        rigid = ei + gj > 0
+        q = [self.add(pts[j] + 0.5 * d[j] * e[j], 0.25 * rho * d[j]) for j in range(len(d))] if rigid else []
+        for j, dj in enumerate(d):  # each segment's centre of mass stays at its midpoint
+            self.mass[s[j]] += (0.25 if rigid else 0.5) * rho * dj
+            self.mass[s[j + 1]] += 0.5 * rho * dj
+            self.stretch.append((s[j], s[j + 1], ea / dj))
+            if rigid:
+                c = (ei + gj) / dj ** 3
+                self.frame += [(q[j], s[j], 64 * c), (q[j], s[j + 1], 80 * c)]
+        if not rigid:
+            return
+        idx, lengths = [int(i) for i in s], list(d)
+        if clamp:  # the nailed ghost segment behind the root, with its frame
+            ghost = self.add(pts[0] - seg[0], rho * d[0])
+            e_ghost = _rotate(e[0], seg[0] / d[0], -np.pi / 2)
+            q_ghost = self.add(pts[0] - seg[0] + 0.5 * d[0] * e_ghost, rho * d[0])
+            self.nailed += [ghost, q_ghost]
+            idx, lengths, q = [ghost] + idx, [d[0]] + lengths, [q_ghost] + q
+        self._joints(idx, lengths, q, ei, gj, clamp)
+
+    def _joints(self, idx, d, q, ei, gj, clamp):
+        """Altitude terms at the joints between consecutive segments of ``idx``."""
+        twist = 128 * gj * (ei + gj) / (4 * ei + 3 * gj)
+        for i in range(1, len(idx) - 1):
+            voronoi = 0.5 * d[i] if (clamp and i == 1) else 0.5 * (d[i - 1] + d[i])
+            a, b, c = idx[i - 1], idx[i], idx[i + 1]
+            self.alt.append(((c, a, b, q[i - 1]), POINT_FACE, ei / (voronoi * d[i] ** 2)))
+            self.alt.append(((a, b, c, q[i]), POINT_FACE, ei / (voronoi * d[i - 1] ** 2)))
+            self.alt.append(((q[i - 1], q[i], a, b), EDGE_EDGE, twist / (d[i - 1] * d[i] * 0.5 * (d[i - 1] + d[i]))))
 
 
-def build_hair(top: Topology, name: str = "hair", density: float | None = 1e-3, mass: float | None = None,
+def _springs(x, terms, beta):
+    pairs = np.asarray([t[:2] for t in terms], dtype=np.int64).reshape(-1, 2)
+    ks = np.asarray([t[2] for t in terms], dtype=np.float64)
+    return Springs.from_positions(x, pairs, ks, beta * ks)
+
+
+def _material(params, density):
+    p = merge("hair", DEFAULTS, params)
+    if p["youngs_modulus"] is None and p["radius"] is None:
+        p.update({k: v for k, v in ROD_DEFAULTS.items() if p[k] is None})
+    ea, ei, gj, rho = rod_moduli({**p, "density": density})
+    return p, ea, ei, gj, rho
+
+
+def build_hair(top: Topology, name: str = "hair", density: float | None = None, mass: float | None = None,
                root: str = "lowest", nail_roots: bool = True, clamp_root: bool = True, **params) -> Body:
     """Hair body from the segments of ``top`` (points not on any segment are nailed).
 
-    Roots are nailed by default. A single nailed point is a hinge, so with ``clamp_root``
-    the second particle of each strand and the root segment's virtual particle are nailed
-    too: the root direction is held, as a follicle holds it.
-
-    ``density`` is linear [kg/m] (or give the total ``mass`` [kg]); ``params`` override
-    DEFAULTS: stretch, bend, torsion, altitude [N], damping [N s], straight_angle [deg],
-    virtual_offset [segment lengths].
+    Roots are nailed by default; with ``clamp_root`` they are clamped (see the module
+    docstring). ``density`` is linear [kg/m] with stretch/bending/twist_stiffness, or
+    volumetric [kg/m^3] with youngs_modulus and radius (default: the linear density of
+    the human_hair preset); or give the total ``mass`` [kg]. ``params``: see DEFAULTS.
     """
-    p = merge("hair", DEFAULTS, params)
     if len(top.lines) == 0:
         raise MeshError(top.source or "<generated>", "a hair object needs line (segment) cells")
+    p, ea, ei, gj, rho = _material(params, density)
+    rho = DEFAULT_LINEAR_DENSITY if rho is None else rho
     x_real = top.points
     n = len(x_real)
+    net = _Strands(x_real)
     strands = order_strands(top.lines, x_real, root, top.source)
-    if mass is not None:
-        density = None
-    seg_mass = segment_lengths(x_real, top.lines) * (1.0 if density is None else density)
-    stretch, bend, torsion, scaffold_bend, scaffold_torsion, tets = [], [], [], [], [], []
-    virtual_x, virtual_mass, root_virtual = [], [], []
-    mass_real = np.zeros(n)
     for s in strands:
-        L = len(s)
-        stretch += [(s[k], s[k + 1]) for k in range(L - 1)]
-        bend += [(s[k], s[k + 2]) for k in range(L - 2)]
-        torsion += [(s[k], s[k + 3]) for k in range(L - 3)]
-        tets += [(s[k], s[k + 1], s[k + 2], s[k + 3]) for k in range(L - 3)]
-        q = {}
-        for k, pos in _virtual_particles(x_real[s], p["straight_angle"], p["virtual_offset"]).items():
-            q[k] = n + len(virtual_x)
-            virtual_x.append(pos)
-        if 0 in q:
-            root_virtual.append(q[0])
-        lengths = np.linalg.norm(np.diff(x_real[s], axis=0), axis=1)
-        for k in range(L - 1):
-            share = lengths[k] * (1.0 if density is None else density)
-            if k in q:
-                virtual_mass.append(share / 3)
-                share *= 2 / 3
-            mass_real[s[k]] += share / 2
-            mass_real[s[k + 1]] += share / 2
-        for k, qk in q.items():
-            scaffold_bend += [(qk, s[k]), (qk, s[k + 1])]
-            if k + 1 in q:
-                qn = q[k + 1]
-                scaffold_bend.append((qk, qn))
-                scaffold_torsion.append((s[k], qn))
-                tets.append((s[k], qk, s[k + 1], qn))
-                if k + 2 < L:
-                    scaffold_torsion.append((qk, s[k + 2]))
-                    tets.append((qk, s[k + 1], qn, s[k + 2]))
-    x = np.concatenate([x_real, np.asarray(virtual_x).reshape(-1, 3)])
-    masses = np.concatenate([mass_real, np.asarray(virtual_mass)])
+        net.strand(s, x_real[s], rho, ea, ei, gj, clamp_root and nail_roots)
+    x = np.concatenate(net.x)
+    masses = np.concatenate([net.mass, np.asarray(net.extra_mass, dtype=np.float64)])
     unused = np.setdiff1d(np.arange(n), top.lines.ravel())
     if len(unused):
-        masses[unused] = seg_mass.mean() if len(seg_mass) else 1.0
+        masses[unused] = masses[:n][masses[:n] > 0].mean()
+    ghosts = np.asarray(net.nailed, dtype=np.int64)
+    material = np.ones(len(masses), bool)
+    material[ghosts] = False  # the clamps' ghost particles carry no part of the strand
     if mass is not None:
-        masses *= float(mass) / masses.sum()
-    springs = {"stretch": _springs(x, stretch, p["stretch"], p["damping"]),
-               "bend": _springs(x, bend + scaffold_bend, p["bend"], p["damping"]),
-               "torsion": _springs(x, torsion + scaffold_torsion, p["torsion"], p["damping"])}
+        masses[material] *= float(mass) / masses[material].sum()
+    beta = p["damping"]
+    springs = {"stretch": _springs(x, net.stretch, beta), "frame": _springs(x, net.frame, beta)}
     altitude = None
-    if tets:
-        tets = np.asarray(tets, dtype=np.int64)
-        idx, kind = tetrahedron_terms(tets)
-        edge_len = np.mean([np.linalg.norm(x[tets[:, a]] - x[tets[:, b]], axis=1)
-                            for a, b in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))], axis=0)
-        scale = np.repeat(edge_len, 7)
-        altitude = AltitudeSprings.from_positions(x, idx, kind, p["altitude"] / scale, p["damping"] / scale)
-    roots = [s[0] for s in strands]
-    if clamp_root:
-        roots += [s[1] for s in strands if len(s) > 1] + root_virtual
-    roots = np.array(roots, dtype=np.int64)
-    nailed = np.concatenate([roots if nail_roots else np.zeros(0, np.int64), unused]).astype(np.int64)
+    if net.alt:
+        idx = np.asarray([a[0] for a in net.alt], dtype=np.int64)
+        kind = np.asarray([a[1] for a in net.alt], dtype=np.int64)
+        ks = np.asarray([a[2] for a in net.alt])
+        altitude = AltitudeSprings.from_positions(x, idx, kind, ks, beta * ks)
+    roots = np.array([s[0] for s in strands] if nail_roots else [], dtype=np.int64)
+    nailed = np.unique(np.concatenate([roots, np.asarray(net.nailed, dtype=np.int64), unused])).astype(np.int64)
     notes = list(top.notes)
     if len(unused):
         notes.append(f"{len(unused)} points on no segment are nailed in place")
-    return Body(name, "hair", x, masses, n, springs, altitude, nailed, {"line": top.lines.copy()}, strands, notes)
+    body = Body(name, "hair", x, masses, n, springs, altitude, nailed, {"line": top.lines.copy()}, strands, notes)
+    body.air_drag = air_drag_coefficients(masses, rho, p["air_drag"], n)
+    return body

@@ -1,17 +1,26 @@
-"""Soft volumes: tetrahedra become a spring network with altitude springs.
+"""Soft volumes: tetrahedra become a spring network calibrated from Young's modulus.
 
-* one spring per unique tetrahedron edge;
-* the 7 altitude springs of each tetrahedron (4 point-face, 3 edge-edge), whose signed
-  rest altitudes push flattened or inverted tetrahedra back to positive volume
-  (Selle et al. 2008, section 3);
-* masses: density [kg/m^3] x volume, a quarter to each vertex.
+A network of central springs has a fully symmetric elasticity tensor (Cauchy's relations),
+so the isotropic solid it can be is the one with Lame constants lambda = mu, Poisson's
+ratio 1/4. Each tetrahedron's six edge springs are fitted (least squares, clamped at zero)
+to that tensor with the given ``youngs_modulus`` E (mu = 2 E / 5): a spring of length l
+along d with stiffness k stores k l^2 (d.eps.d)^2 / 2, which spread over the tetrahedron's
+volume V is the tensor k l^2 / V d d d d. Springs shared by tetrahedra add up.
+``poisson`` is accepted and reported but not realised: a spring network cannot be more or
+less compressible than nu = 1/4 (Lloyd, Szekely & Harders 2007 show the same limit); a
+cantilever's droop depends on E alone.
 
-Stiffness scales like a 3-D modulus: a spring of rest length L gets ks = stretch x L
-(``stretch`` in N/m^2), and an altitude spring ks = altitude x (the tetrahedron's mean
-edge length); damping is scaled the same way.
+The 7 altitude springs of each tetrahedron (Selle et al. 2008, section 3) guard against
+inversion only: their stiffness is ``inversion_guard`` x mu x (mean edge length), small
+enough (default 1%) not to change the calibrated response.
+
+Every spring is damped in proportion, kd = damping x ks (``damping`` [s]). Masses:
+density [kg/m^3] x volume, a quarter to each vertex.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -23,7 +32,7 @@ from .mass import lump, tetra_volumes
 from .material import merge
 from .topology import Topology
 
-DEFAULTS = dict(stretch=2e5, altitude=1e5, damping=5.0)
+DEFAULTS = dict(youngs_modulus=2e5, poisson=0.25, damping=2e-3, inversion_guard=0.01)
 EDGES = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
 
 
@@ -32,27 +41,64 @@ def tetra_edges(tets: np.ndarray) -> np.ndarray:
     return np.unique(np.sort(pairs, axis=1), axis=0)
 
 
-def build_volume(top: Topology, name: str = "volume", density: float | None = 100.0, mass: float | None = None,
+def _multisets():
+    return [(i, j, k, l) for i in range(3) for j in range(i, 3) for k in range(j, 3) for l in range(k, 3)]
+
+
+def fitted_edge_stiffness(x, tets, mu):
+    """Per-tetrahedron least-squares edge springs (T, 6) [N/m] for the isotropic tensor
+    mu (d_ij d_kl + d_ik d_jl + d_il d_jk), clamped at zero."""
+    sets = _multisets()
+    delta = np.eye(3)
+    target = np.array([mu * (delta[i, j] * delta[k, l] + delta[i, k] * delta[j, l] + delta[i, l] * delta[j, k])
+                       for i, j, k, l in sets])
+    weight = np.sqrt([24 / np.prod([math.factorial((np.array(s) == c).sum()) for c in range(3)]) for s in sets])
+    vol = tetra_volumes(x, tets)
+    cols = []
+    for a, b in EDGES:
+        e = x[tets[:, b]] - x[tets[:, a]]
+        length = np.linalg.norm(e, axis=1)
+        d = e / length[:, None]
+        cols.append(np.stack([d[:, i] * d[:, j] * d[:, k] * d[:, l] for i, j, k, l in sets], axis=1)
+                    * (length ** 2 / vol)[:, None])
+    design = np.stack(cols, axis=2) * weight[None, :, None]  # (T, 15, 6)
+    k = np.einsum("tij,j->ti", np.linalg.pinv(design), target * weight)
+    return np.clip(k, 0.0, None)
+
+
+def build_volume(top: Topology, name: str = "volume", density: float | None = 1000.0, mass: float | None = None,
                  **params) -> Body:
-    """Volume body from the tetrahedra of ``top``; ``density`` [kg/m^3] or total ``mass``."""
+    """Volume body from the tetrahedra of ``top``; ``density`` [kg/m^3] or total ``mass``;
+    ``params``: see DEFAULTS and the module docstring."""
     p = merge("volume", DEFAULTS, params)
     if len(top.tetra) == 0:
         raise MeshError(top.source or "<generated>", "a volume object needs tetrahedron (or hexahedron) cells")
+    if p["poisson"] >= 0.5:
+        raise ValueError(f"volume poisson must be below 0.5, got {p['poisson']!r}")
     x = top.all_points
     tets = top.tetra
-    edges = tetra_edges(tets)
+    mu = 0.4 * p["youngs_modulus"]
+    k_tet = fitted_edge_stiffness(x, tets, mu)
+    pairs = np.sort(np.concatenate([tets[:, [a, b]] for a, b in EDGES]), axis=1)
+    edges, inverse = np.unique(pairs, axis=0, return_inverse=True)
+    ks = np.bincount(inverse.reshape(-1), weights=k_tet.T.reshape(-1), minlength=len(edges))
     rest = np.linalg.norm(x[edges[:, 0]] - x[edges[:, 1]], axis=1)
     masses = lump(len(x), tets, tetra_volumes(x, tets), density=None if mass is not None else density, total=mass)
     unused = masses == 0
     if unused.any():
         masses[unused] = masses[~unused].mean()
-    springs = {"stretch": Springs(edges, rest, p["stretch"] * rest, p["damping"] * rest)}
-    idx, kind = tetrahedron_terms(tets)
-    edge_len = np.mean([np.linalg.norm(x[tets[:, a]] - x[tets[:, b]], axis=1) for a, b in EDGES], axis=0)
-    scale = np.repeat(edge_len, 7)
-    altitude = AltitudeSprings.from_positions(x, idx, kind, p["altitude"] * scale, p["damping"] * scale)
+    beta = p["damping"]
+    springs = {"stretch": Springs(edges, rest, ks, beta * ks)}
+    altitude = None
+    if p["inversion_guard"] > 0:
+        idx, kind = tetrahedron_terms(tets)
+        edge_len = np.mean([np.linalg.norm(x[tets[:, a]] - x[tets[:, b]], axis=1) for a, b in EDGES], axis=0)
+        ka = np.repeat(p["inversion_guard"] * mu * edge_len, 7)
+        altitude = AltitudeSprings.from_positions(x, idx, kind, ka, beta * ka)
     n_written = len(top.points)
     written_tets = tets[np.all(tets < n_written, axis=1)]
     notes = list(top.notes) + ([f"{int(unused.sum())} points on no tetrahedron are nailed in place"] if unused.any() else [])
+    if p["poisson"] != 0.25:
+        notes.append(f"poisson {p['poisson']:g} asked; a spring network realises 0.25 (docs/materials.md)")
     return Body(name, "volume", x.copy(), masses, n_written, springs, altitude, np.flatnonzero(unused),
                 {"tetra": written_tets}, notes=notes)

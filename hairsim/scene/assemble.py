@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..forces import AltitudeSprings, Drag, Gravity, Springs
+from ..forces import AirDrag, AltitudeSprings, Drag, Gravity, Springs
+from ..forces.fields import PARAMS_WIDTH
 from ..state import State
 from ..system import System
 from .layout import Layout
@@ -38,10 +39,33 @@ class Assembly:
         return self.layout.body_slice(b)
 
 
-def assemble(bodies, gravity=(0.0, 0.0, -9.81), drag: float = 0.0, extra_forces=(), colliders=()) -> Assembly:
-    """One System for all bodies: gravity, optional global drag, ``extra_forces`` (fields),
-    then one AltitudeSprings and one Springs over the whole scene (so the parallel kernels
-    see all of them at once). Initial velocities come from each body's ``v0``."""
+def _air(layout, flows):
+    """One AirDrag over every body with an air-drag coefficient, in the given flows."""
+    idx, c, normal, tris = [], [], [], []
+    for b, body in enumerate(layout.bodies):
+        if body.air_drag is None or not np.any(body.air_drag > 0):
+            continue
+        g = layout.global_index(b, np.arange(body.n))
+        on = np.flatnonzero(body.air_drag > 0)
+        idx.append(g[on])
+        c.append(body.air_drag[on])
+        normal.append(np.full(len(on), body.air_normal))
+        if body.air_normal:
+            tris.append(g[body.cells["triangle"]])
+    if not idx:
+        return []
+    rows = np.array([f.params for f in flows]).reshape(-1, PARAMS_WIDTH)
+    return [AirDrag(np.concatenate(idx), np.concatenate(c), np.concatenate(normal),
+                    np.concatenate(tris) if tris else np.zeros((0, 3), np.int64), rows)]
+
+
+def assemble(bodies, gravity=(0.0, 0.0, -9.81), drag: float = 0.0, extra_forces=(), colliders=(),
+             flows=()) -> Assembly:
+    """One System for all bodies: gravity, optional global drag [1/s], ``extra_forces``
+    (force-mode fields), the air drag of every body in the drag-mode ``flows`` (wind,
+    vortex), then one AltitudeSprings and one Springs over the whole scene (so the
+    parallel kernels see all of them at once). Initial velocities come from each body's
+    ``v0``."""
     layout = Layout(bodies)
     n = layout.n_state0
     x, mass, v = np.zeros((n, 3)), np.zeros(n), np.zeros((n, 3))
@@ -63,6 +87,7 @@ def assemble(bodies, gravity=(0.0, 0.0, -9.81), drag: float = 0.0, extra_forces=
     if drag:
         forces.append(Drag.uniform(drag))
     forces += list(extra_forces)
+    forces += _air(layout, flows)
     if altitudes:
         forces.append(AltitudeSprings.concatenate(altitudes))
     if springs:

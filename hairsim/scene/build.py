@@ -67,13 +67,12 @@ def _fields(path, spec):
         try:
             if fd["kind"] == "wind":
                 fields.append(Wind(tuple(fd["direction"]), fd["speed"], fd["gust_amplitude"], fd["gust_frequency"],
-                                   fd["phase"], mode, fd["coupling"]))
+                                   fd["phase"], mode, 0.0))
             elif fd["kind"] == "vortex":
-                fields.append(Vortex(tuple(fd["center"]), tuple(fd["axis"]), fd["strength"], fd["core"], mode,
-                                     fd["coupling"]))
+                fields.append(Vortex(tuple(fd["center"]), tuple(fd["axis"]), fd["strength"], fd["core"], mode, 0.0))
             else:
                 fields.append(Attractor(tuple(fd["center"]), fd["strength"], fd["falloff"], fd["softening"], mode,
-                                        fd["coupling"]))
+                                        0.0))
         except ValueError as exc:
             raise SceneError(f"{path}: [[field]] #{i + 1}", str(exc)) from None
     return fields
@@ -176,7 +175,9 @@ def build(source, frames: int | None = None, overrides=(), allow_empty: bool = F
         raise SceneError(f"{name}: [simulation]", "give 'duration' [s] or 'frames'")
     bodies = [build_object(f"{name}: [[object]] #{i + 1}", obj, base) for i, obj in enumerate(spec["object"])]
     colliders = _colliders(name, spec)
-    asm = assemble(bodies, gravity=sim["gravity"], drag=sim["drag"], extra_forces=_fields(name, spec),
+    fields = _fields(name, spec)
+    asm = assemble(bodies, gravity=sim["gravity"], drag=sim["drag"],
+                   extra_forces=[f for f in fields if f.mode == "force"], flows=[f for f in fields if f.mode == "drag"],
                    colliders=colliders)
     _limits_and_scripts(name, spec, asm)
     _schedule_events(name, asm.system, asm.layout, spec["event"])

@@ -10,10 +10,14 @@ import numpy as np
 from ..errors import MeshError, SceneError
 from ..mesh import build_cloth, build_hair, build_particles, build_volume, load, validate
 from ..mesh import generators as gen
+from ..mesh.material import preset
 from ..mesh.topology import Topology
 
-MATERIAL = {"hair": ("stretch", "bend", "torsion", "altitude", "damping"), "cloth": ("stretch", "bend", "damping"),
-            "volume": ("stretch", "altitude", "damping"), "particles": ()}
+MATERIAL = {"hair": ("stretch_stiffness", "bending_stiffness", "twist_stiffness", "youngs_modulus", "shear_modulus",
+                     "radius", "damping", "air_drag"),
+            "cloth": ("stretch_stiffness", "shear_stiffness", "poisson", "bending_stiffness", "damping", "air_drag"),
+            "volume": ("youngs_modulus", "poisson", "damping"), "particles": ()}
+ALL_MATERIAL = sorted(set(sum(MATERIAL.values(), ())))
 
 
 def _generate(where, args) -> Topology:
@@ -96,6 +100,23 @@ def _particles(where, spec):
     return body
 
 
+def _material(where, spec):
+    """The builder's material keys and the density: a preset, overridden by explicit keys."""
+    kind = spec["kind"]
+    extra = [k for k in ALL_MATERIAL if spec[k] is not None and k not in MATERIAL[kind]]
+    if extra:
+        raise SceneError(where, f"key '{extra[0]}' does not apply to {kind} (use {', '.join(MATERIAL[kind])})")
+    values = {}
+    if spec["material"] is not None:
+        try:
+            values = preset(spec["material"], kind)
+        except ValueError as exc:
+            raise SceneError(where, f"key 'material': {exc}") from None
+    density = values.pop("density", None)
+    values.update({k: spec[k] for k in MATERIAL[kind] if spec[k] is not None})
+    return values, spec["density"] if spec["density"] is not None else density
+
+
 def _meshed(where, spec, base: Path):
     kind = spec["kind"]
     if (spec["mesh"] is None) == (spec["generate"] is None):
@@ -108,19 +129,16 @@ def _meshed(where, spec, base: Path):
     except MeshError as exc:
         raise SceneError(where, f"mesh {exc}") from None
     top = _transform(top, spec["transform"])
-    material = {k: spec[k] for k in MATERIAL[kind] if spec[k] is not None}
-    extra = [k for k in ("stretch", "bend", "torsion", "altitude") if spec[k] is not None and k not in MATERIAL[kind]]
-    if extra:
-        raise SceneError(where, f"key '{extra[0]}' does not apply to {kind} (use {', '.join(MATERIAL[kind])})")
+    material, density = _material(where, spec)
     mass = spec["mass"]
     if isinstance(mass, list):
         raise SceneError(where, "a list of masses is only for kind = \"particles\"")
-    dens = {} if spec["density"] is None else {"density": spec["density"]}
+    dens = {} if density is None or mass is not None else {"density": density}
     name = spec["name"] or kind
     try:
         if kind == "hair":
-            return build_hair(top, name, mass=mass, root=spec["root"], clamp_root=spec["clamp_root"],
-                              straight_angle=spec["straight_angle"], **dens, **material)
+            return build_hair(top, name, mass=mass, root=spec["root"], clamp_root=spec["clamp_root"], **dens,
+                              **material)
         if kind == "cloth":
             return build_cloth(top, name, mass=mass, **dens, **material)
         return build_volume(top, name, mass=mass, **dens, **material)

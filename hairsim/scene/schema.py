@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 from ..integrators import INTEGRATORS as _REGISTRY
+from ..mesh.material import PRESETS
 
 NUMBER = (int, float)
 
@@ -105,7 +106,8 @@ SIMULATION = {
                              "hair strands), `jacobi`, or `auto` (band where it holds every coupling, else jacobi)",
                              choices=("auto", "band", "jacobi")),
     "gravity": Key(list, [0.0, 0.0, -9.81], "m/s^2", "gravitational acceleration", vec3),
-    "drag": Key(NUMBER, 0.0, "N s/m", "viscous drag on every particle", non_negative),
+    "drag": Key(NUMBER, 0.0, "1/s", "mass-proportional drag on every particle, f = -drag m v (a particle falls "
+                "at g / drag); the air's drag on hair and cloth is each object's `air_drag`", non_negative),
 }
 
 TRANSFORM = {
@@ -141,23 +143,36 @@ OBJECT = {
     "mesh": Key(str, None, "", "mesh file, relative to the scene file (any format meshio reads)"),
     "generate": Key(dict, None, "", "inline generator table: `type` plus its parameters (see below)",
                     table=lambda value: generator_keys(value)),
-    "density": Key(NUMBER, None, "kg/m | kg/m^2 | kg/m^3", "linear (hair), areal (cloth) or volumetric (volume) "
-                   "density; defaults 1e-3, 0.15, 100", positive),
+    "density": Key(NUMBER, None, "kg/m | kg/m^2 | kg/m^3", "linear (hair; kg/m^3 with `youngs_modulus` and "
+                   "`radius`), areal (cloth) or volumetric (volume) density; defaults 6.63e-6 (human hair), 0.15, "
+                   "1000", positive),
     "mass": Key((int, float, list), None, "kg", "total mass (instead of density); for `particles` a scalar "
                 "per particle or one value per point"),
-    "stretch": Key(NUMBER, None, "N | N/m | N/m^2", "stretch stiffness (hair: ks = stretch/L; cloth: ks; "
-                   "volume: ks = stretch*L); defaults 50, 2000, 2e5", non_negative),
-    "bend": Key(NUMBER, None, "N | N/m", "bending stiffness (hair, cloth); defaults 2, 20", non_negative),
-    "torsion": Key(NUMBER, None, "N", "torsion stiffness (hair); default 1", non_negative),
-    "altitude": Key(NUMBER, None, "N | N/m^2", "altitude-spring stiffness (hair, volume); defaults 1, 1e5",
-                    non_negative),
-    "damping": Key(NUMBER, None, "N s | N s/m | N s/m^2", "spring damping, scaled like the stiffness; defaults "
-                   "2e-4, 0.02, 5", non_negative),
+    "material": Key(str, None, "", "a preset: human_hair (hair); cotton, silk, denim (cloth); jelly, rubber "
+                    "(volume). Explicit keys override it (values and sources: docs/materials.md)",
+                    choices=tuple(PRESETS)),
+    "stretch_stiffness": Key(NUMBER, None, "N | N/m", "hair: EA [N] (default 19.6, human hair); cloth: Young's "
+                             "modulus x thickness [N/m] (default 2000, cotton)", positive),
+    "bending_stiffness": Key(NUMBER, None, "N m^2 | N m", "hair: EI [N m^2] (default 7.84e-9); cloth: flexural "
+                             "rigidity per unit width B [N m] (default 1e-5)", non_negative),
+    "twist_stiffness": Key(NUMBER, None, "N m^2", "hair: GJ (default 6.03e-9)", non_negative),
+    "shear_stiffness": Key(NUMBER, None, "N/m", "cloth: in-plane shear modulus x thickness (default from "
+                           "`poisson`, else 3/8 stretch_stiffness; cotton 50)", non_negative),
+    "youngs_modulus": Key(NUMBER, None, "Pa", "hair (with `radius`): derives EA, EI, GJ and, with `density` in "
+                          "kg/m^3, the linear density; volume: E (default 2e5)", positive),
+    "shear_modulus": Key(NUMBER, None, "Pa", "hair: G (default E / 2.6)", positive),
+    "radius": Key(NUMBER, None, "m", "hair: fibre radius, with `youngs_modulus`", positive),
+    "poisson": Key(NUMBER, None, "", "cloth: derives shear_stiffness = Y / (2 (1 + poisson)) when it is not "
+                   "given; volume: recorded (a spring network realises 0.25)", non_negative),
+    "damping": Key(NUMBER, None, "s", "stiffness-proportional (Rayleigh) damping beta: every spring gets "
+                   "kd = beta ks; defaults 1e-4 (hair), 1e-5 (cloth), 2e-3 (volume)", non_negative),
+    "air_drag": Key(NUMBER, None, "N s/m^2 | N s/m^3", "drag of the air (and of `[[field]]` winds) on the "
+                    "velocity relative to it: hair per unit length (default 2e-4), cloth per unit area on "
+                    "the normal component (default 0.5); 0 turns it off", non_negative),
     "root": Key(str, "lowest", "", "hair: which end of each strand is the root",
                 choices=("lowest", "highest", "top", "bottom")),
-    "straight_angle": Key(NUMBER, 4.0, "deg", "hair: joints straighter than this get virtual particles",
-                          non_negative),
-    "clamp_root": Key(bool, True, "", "hair: also nail each strand's second particle (hold the root direction)"),
+    "clamp_root": Key(bool, True, "", "hair: clamp each root (hold its direction, as a follicle does), not "
+                      "just pin it"),
     "nail": Key((list, str, dict), None, "", "particles to nail: a list of indices (the object's own points), "
                 "\"roots\" (hair) or { box = [[x0,y0,z0],[x1,y1,z1]] }", table=NAIL_BOX),
     "strain_limit": Key(NUMBER, None, "", "maximum edge stretch, e.g. 0.1 for 10% (position correction after "
@@ -236,11 +251,24 @@ COLLIDER = {
                 table=SPHERE_PATH),
 }
 
+# Keys an issue retired: a scene that still uses one gets this one-line error.
+RETIRED = {
+    "object": {
+        "stretch": "'stretch' is retired: give stretch_stiffness (hair EA [N], cloth [N/m]) or youngs_modulus",
+        "bend": "'bend' is retired: give bending_stiffness (hair EI [N m^2], cloth B [N m])",
+        "torsion": "'torsion' is retired: give twist_stiffness (hair GJ [N m^2])",
+        "altitude": "'altitude' is retired: the altitude springs follow from bending_stiffness and "
+                    "twist_stiffness (hair) or youngs_modulus (volume)",
+        "straight_angle": "'straight_angle' is retired: every hair segment has its frame (see docs/materials.md)",
+    },
+    "field": {"coupling": "'coupling' is retired: a drag-mode field acts through each object's air_drag"},
+}
+
 FIELD = {
     "kind": Key(str, REQUIRED, "", "field type", choices=("wind", "vortex", "attractor")),
-    "mode": Key(str, None, "", "\"force\" (f = u) or \"drag\" (f = coupling (u - v)); default drag for wind "
-                "and vortex, force for attractor", choices=("force", "drag")),
-    "coupling": Key(NUMBER, 0.01, "N s/m", "drag-mode coupling", non_negative),
+    "mode": Key(str, None, "", "\"force\" (f = u on every particle) or \"drag\" (u is the air's velocity, "
+                "felt through each object's `air_drag`); default drag for wind and vortex, force for attractor",
+                choices=("force", "drag")),
     "direction": Key(list, [1.0, 0.0, 0.0], "", "wind direction", nonzero_vec3),
     "speed": Key(NUMBER, 1.0, "m/s", "wind speed (drag mode) or force magnitude [N] (force mode)"),
     "gust_amplitude": Key(NUMBER, 0.0, "m/s", "wind gust amplitude"),

@@ -14,7 +14,7 @@ from pathlib import Path
 from ..errors import SceneError
 from ..output import toml_bytes
 from . import overrides as ov
-from .schema import EVENT_NEEDS, NUMBER, REQUIRED, TABLES
+from .schema import EVENT_NEEDS, NUMBER, REQUIRED, RETIRED, TABLES
 
 
 def _type_name(types):
@@ -49,9 +49,12 @@ def check_value(where, name, key, value):
     return value
 
 
-def validate_table(where, keys, table) -> dict:
+def validate_table(where, keys, table, retired=None) -> dict:
     if not isinstance(table, dict):
         raise SceneError(where, f"must be a table, got {table!r}")
+    for k in table:
+        if retired and k in retired:
+            raise SceneError(where, retired[k])
     unknown = [k for k in table if k not in keys]
     if unknown:
         raise SceneError(where, f"unknown key '{unknown[0]}' (allowed: {', '.join(keys)})")
@@ -77,7 +80,8 @@ def validate_scene(data: dict, path: str, allow_empty: bool = False) -> dict:
             rows = data.get(table, [])
             if not isinstance(rows, list):
                 raise SceneError(f"{path}: [[{table}]]", "must be an array of tables ([[...]])")
-            spec[table] = [validate_table(f"{path}: [[{table}]] #{i + 1}", keys, row) for i, row in enumerate(rows)]
+            spec[table] = [validate_table(f"{path}: [[{table}]] #{i + 1}", keys, row, RETIRED.get(table))
+                           for i, row in enumerate(rows)]
         else:
             spec[table] = validate_table(f"{path}: [{table}]", keys, data.get(table, {}))
     sim = spec["simulation"]

@@ -24,10 +24,12 @@ def oscillator_exact(t, ks=100.0, m=1.0, rest=1.0, amplitude=0.1):
 
 
 def falling(m=2.0, g=(0.0, 0.0, -9.81), drag=0.0):
+    """One particle of mass m falling under g with f = -drag v (drag [N s/m]: Drag's rate
+    drag / m)."""
     state = State([[0.0, 0.0, 0.0]], mass=m)
     forces = [Gravity(np.array(g))]
     if drag:
-        forces.append(Drag.uniform(drag, 1))
+        forces.append(Drag.uniform(drag / m, 1))
     return System(state, forces)
 
 

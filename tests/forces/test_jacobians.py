@@ -7,7 +7,7 @@ directions) is left out, as Baraff & Witkin 1998 do; C = -df/dv is exact at any 
 import numpy as np
 import pytest
 
-from hairsim.forces import AltitudeSprings, Attractor, Drag, Gravity, MouseSprings, Springs, Vortex, Wind
+from hairsim.forces import AirDrag, AltitudeSprings, Attractor, Drag, Gravity, MouseSprings, Springs, Vortex, Wind
 from hairsim.forces.altitude import tetrahedron_terms
 from hairsim.forces.protocol import ACCUMULATE
 from hairsim.linalg.blocks import dense
@@ -40,6 +40,8 @@ def _mouse():
 
 
 CASES = {
+    "air": lambda: (RNG.normal(size=(N, 3)), AirDrag(np.arange(N), RNG.uniform(0.1, 1.0, N), False, np.zeros((0, 3)),
+                                                    Wind(direction=(0, 1, 1), speed=2.0).params.reshape(1, -1))),
     "springs": _springs_stretched,
     "altitude": _altitude_at_rest,
     "mouse": _mouse,

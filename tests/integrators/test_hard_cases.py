@@ -52,7 +52,8 @@ def test_hanging_chain_with_heavy_tip_stretches_by_mass_below_g_over_ks():
 
 
 def test_implicit_energy_never_increases_without_external_work():
-    body = build_hair(validate(helix_strands([[0, 0, 0]], segments=15, radius=0.02)), stretch_stiffness=40.0, damping=0.0)
+    body = build_hair(validate(helix_strands([[0, 0, 0]], segments=15, radius=0.02)), density=1e-3,
+                      stretch_stiffness=40.0, bending_stiffness=1e-5, twist_stiffness=1e-5, damping=0.0, air_drag=0.0)
     asm = assemble([body], gravity=(0, 0, -G))
     system = asm.system
     e = [system.energy()]
@@ -112,8 +113,9 @@ def test_explicit_bounded_at_095_and_diverges_at_13_of_the_estimate(integrator, 
 @pytest.mark.parametrize("name, sub", [("implicit_euler", 4), ("selle", 4), ("selle", 1)])
 def test_straight_strand_with_virtual_particles_holds_up(name, sub):
     top = validate(straight_strands([[0, 0, 0]], direction=(1, 0, 0), length=0.3, segments=20))
-    body = build_hair(top)
-    asm = assemble([body], drag=2e-4)
+    body = build_hair(top, density=1e-3, stretch_stiffness=50.0, bending_stiffness=4e-4, twist_stiffness=3e-4,
+                      air_drag=0.0)  # a stiff rod: static tip droop w L^4 / (8 EI) = 25 mm
+    asm = assemble([body], drag=0.2)
     tips = []
     for _ in range(90):
         asm.system.advance(H, H / sub, name)
@@ -125,7 +127,7 @@ def test_straight_strand_with_virtual_particles_holds_up(name, sub):
 @pytest.mark.parametrize("how", ["squash", "invert"])
 def test_flattened_or_inverted_tetrahedra_recover_within_a_second(how):
     top = validate(tet_box(2, size=(0.1, 0.1, 0.1)))
-    body = build_volume(top, density=1000.0, stretch=2e5, altitude=2e5, damping=20.0)
+    body = build_volume(top, density=1000.0, youngs_modulus=5e5, damping=2e-3)
     asm = assemble([body], gravity=(0, 0, 0))
     x = asm.system.state.x
     if how == "squash":
@@ -140,8 +142,8 @@ def test_flattened_or_inverted_tetrahedra_recover_within_a_second(how):
 
 def test_implicit_agrees_with_rk4_at_tiny_steps_on_a_damped_strand():
     def final(integrator, dt):
-        body = build_hair(validate(helix_strands([[0, 0, 0]], segments=8, radius=0.02)), stretch=10.0, bend=0.5,
-                          torsion=0.2, altitude=0.2, damping=2e-3)
+        body = build_hair(validate(helix_strands([[0, 0, 0]], segments=8, radius=0.02)), density=1e-3,
+                          stretch_stiffness=10.0, bending_stiffness=1e-5, twist_stiffness=1e-5, damping=2e-4)
         asm = assemble([body])
         asm.system.advance(0.1, dt, integrator)
         return asm.system.state.x.copy()

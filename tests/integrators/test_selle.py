@@ -102,8 +102,9 @@ def test_hanging_hair_at_one_sixtieth_stays_bounded_at_any_stiffness():
     from hairsim.mesh.generators import helix_strands
 
     for scale in (1.0, 1e2, 1e4):
-        body = build_hair(validate(helix_strands([[0, 0, 0]], segments=15, radius=0.02)), stretch=40.0 * scale,
-                          bend=1.0 * scale, damping=2e-4 * np.sqrt(scale))
+        body = build_hair(validate(helix_strands([[0, 0, 0]], segments=15, radius=0.02)), density=1e-3,
+                          stretch_stiffness=40.0 * scale, bending_stiffness=1e-5 * scale, twist_stiffness=1e-5 * scale,
+                          damping=5e-6 / np.sqrt(scale), air_drag=0.0)
         asm = assemble([body], gravity=(0, 0, -G))
         s = asm.system
         swing0 = G * np.sum(s.state.mass * s.state.x[:, 2])

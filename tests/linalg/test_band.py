@@ -25,8 +25,8 @@ def test_reverse_cuthill_mckee_finds_the_chain_in_a_shuffled_numbering():
 
 def _pairs(asm):
     s = asm.system
-    springs = next(f for f in s.forces if hasattr(f, "idx") and f.idx.shape[1] == 2)
-    alt = [f.idx for f in s.forces if hasattr(f, "idx") and f.idx.shape[1] == 4]
+    springs = next(f for f in s.forces if hasattr(f, "idx") and f.idx.ndim == 2 and f.idx.shape[1] == 2)
+    alt = [f.idx for f in s.forces if hasattr(f, "idx") and f.idx.ndim == 2 and f.idx.shape[1] == 4]
     out = [springs.idx] + [a[:, [p, q]] for a in alt for p in range(4) for q in range(p)]
     return np.concatenate(out)
 
@@ -49,8 +49,8 @@ def test_hair_with_virtual_particles_fits_in_the_band_and_cloth_does_not():
 
 def _hair(stiff=1.0):
     roots = [[0, 0, 0], [0.05, 0, 0], [0, 0.05, 0]]
-    body = build_hair(validate(helix_strands(roots, length=0.3, segments=31, radius=0.01)), stretch=50.0 * stiff,
-                      bend=2.0 * stiff)
+    body = build_hair(validate(helix_strands(roots, length=0.3, segments=31, radius=0.01)), density=1e-3,
+                      stretch_stiffness=50.0 * stiff, bending_stiffness=1e-5 * stiff, twist_stiffness=1e-5 * stiff)
     return assemble([body], drag=1e-4)
 
 
@@ -75,7 +75,7 @@ def test_partial_band_on_cloth_is_still_a_valid_preconditioner():
     same solution as with Jacobi."""
     finals = []
     for pre in ("band", "jacobi"):
-        body = build_cloth(validate(cloth_grid(12, 12, 1.0, 1.0)), density=0.15, stretch=2000.0)
+        body = build_cloth(validate(cloth_grid(12, 12, 1.0, 1.0)), density=0.15, stretch_stiffness=2000.0)
         body.nailed = np.array([0, 11])
         asm = assemble([body])
         integ = ImplicitEuler(1e-12, 2000, pre)
