@@ -40,7 +40,8 @@ def hair(strands):
     g = int(np.ceil(np.sqrt(strands)))
     roots = np.stack(np.meshgrid(np.linspace(-0.2, 0.2, g), np.linspace(-0.2, 0.2, g)), -1).reshape(-1, 2)[:strands]
     roots = np.concatenate([roots, np.zeros((strands, 1))], 1)
-    body = build_hair(validate(helix_strands(roots, length=0.3, segments=31, radius=0.01)))
+    body = build_hair(validate(helix_strands(roots, length=0.3, segments=31, radius=0.01)), density=1e-3,
+                      stretch_stiffness=50.0, bending_stiffness=1e-5, twist_stiffness=1e-5, damping=1e-6)
     return assemble([body], drag=1e-4), body.springs["stretch"]
 
 

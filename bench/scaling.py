@@ -81,7 +81,7 @@ def memory(n):
     tracemalloc.stop()
     s = system.state
     state_bytes = sum(a.nbytes for a in (s.x, s.v, s.mass, s.inv_mass))
-    springs = next(f for f in system.forces if hasattr(f, "idx") and f.idx.shape[1] == 2)
+    springs = next(f for f in system.forces if hasattr(f, "idx") and f.idx.ndim == 2 and f.idx.shape[1] == 2)
     spring_bytes = sum(getattr(springs, name).nbytes for name in ("idx", "first", "second", "rest", "ks", "kd"))
     adjacency = springs.ptr.nbytes + springs.edge.nbytes
     return {"particles": s.n, "springs": springs.m, "state_per_particle": state_bytes / s.n,

@@ -143,7 +143,8 @@ def hair_system(strands=1000, collider=False):
     g = int(np.ceil(np.sqrt(strands)))
     roots = np.stack(np.meshgrid(np.linspace(-0.2, 0.2, g), np.linspace(-0.2, 0.2, g)), -1).reshape(-1, 2)[:strands]
     roots = np.concatenate([roots, np.zeros((strands, 1))], 1)
-    body = build_hair(validate(helix_strands(roots, length=0.3, segments=31, radius=0.01)))
+    body = build_hair(validate(helix_strands(roots, length=0.3, segments=31, radius=0.01)), density=1e-3,
+                      stretch_stiffness=50.0, bending_stiffness=1e-5, twist_stiffness=1e-5, damping=1e-6)
     system = assemble([body], drag=1e-4).system
     if collider:  # a ball rising from 1 cm below the tips (z = -0.3) to 5 cm into the hair in 50 ms
         system.colliders.append(Sphere(center=(0.0, 0.0, -0.46), radius=0.15, friction=0.2, times=(0.0, 0.05),

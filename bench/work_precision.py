@@ -49,7 +49,8 @@ def chain():
 
 
 def strand():
-    body = build_hair(validate(helix_strands([[0, 0, 0]], length=0.3, segments=31, radius=0.01)))
+    body = build_hair(validate(helix_strands([[0, 0, 0]], length=0.3, segments=31, radius=0.01)), density=1e-3,
+                      stretch_stiffness=50.0, bending_stiffness=1e-5, twist_stiffness=1e-5, damping=1e-6)
     return assemble([body], drag=1e-4).system
 
 

@@ -12,13 +12,14 @@ from .system import System
 
 def hanging_chain(n: int = 20, length: float = 1.0, total_mass: float = 0.2, ks: float = 2000.0,
                   kd: float = 0.05, drag: float = 0.002) -> System:
-    """A horizontal chain of ``n`` particles along +x, particle 0 nailed at the origin."""
+    """A horizontal chain of ``n`` particles along +x, particle 0 nailed at the origin;
+    ``drag`` [N s/m] on each particle."""
     x = np.zeros((n, 3))
     x[:, 0] = np.linspace(0.0, length, n)
     state = State(x, mass=total_mass / n)
     state.nail(0)
     idx = np.stack([np.arange(n - 1), np.arange(1, n)], axis=1)
-    return System(state, [Gravity(np.array([0.0, 0.0, -9.81])), Drag.uniform(drag, n),
+    return System(state, [Gravity(np.array([0.0, 0.0, -9.81])), Drag.uniform(drag * n / total_mass, n),
                           Springs.from_positions(x, idx, ks, kd)])
 
 

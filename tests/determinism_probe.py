@@ -29,7 +29,8 @@ if kind == "cloth":
     frame, dt = 1e-3, 3e-5
 else:  # 40 curly strands: 5,040 altitude terms, above PARALLEL_MIN_ITEMS
     roots = np.stack([np.linspace(0, 0.4, 40), np.zeros(40), np.zeros(40)], 1)
-    system = assemble([build_hair(validate(helix_strands(roots, segments=20, radius=0.01)))], drag=1e-4).system
+    system = assemble([build_hair(validate(helix_strands(roots, segments=20, radius=0.01)), density=1e-3, stretch_stiffness=50.0,
+                                        bending_stiffness=1e-5, twist_stiffness=1e-5)], drag=1e-4).system
     frame, dt = 1e-3, 1e-5
 for _ in range(3):
     system.advance(frame, dt, integrator)
