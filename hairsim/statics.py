@@ -19,10 +19,11 @@ from typing import NamedTuple
 import numpy as np
 
 from ._jit import njit
-from .forces.protocol import energy_all, jacobian_all
+from .forces.protocol import jacobian_all
 from .linalg import pcg
 from .linalg.blocks import dense
-from .model import total_force
+from .system import _potential as _energy
+from .system import _total_force as _force
 
 DENSE_LIMIT = 2400  # free coordinates up to which the Newton system is solved densely
 
@@ -31,16 +32,6 @@ class Settled(NamedTuple):
     iterations: int
     residual: float  # max |f| over free particles [N] at the end
     converged: bool
-
-
-@njit
-def _force(model, x, v, m, inv_mass, t, f):
-    total_force(model.forces, model.colliders, model.flags, x, v, m, inv_mass, t, f)
-
-
-@njit
-def _energy(model, x, m, t):
-    return energy_all(model.forces, x, m, t)
 
 
 @njit
