@@ -37,8 +37,8 @@ GRID = ["--param", "simulation.dt=1e-4,2e-4", "--param", "object.chain.ks=1e4:3e
 
 
 def test_param_parsing_and_plans():
-    p = parse_param("object.hair.bend=1e3:1e5:log:3")
-    assert p.grid() == pytest.approx([1e3, 1e4, 1e5])
+    p = parse_param("object.hair.bending_stiffness=1e-9:1e-7:log:3")
+    assert p.grid() == pytest.approx([1e-9, 1e-8, 1e-7])
     assert parse_param("simulation.gravity=[0,0,-9.81],[0,0,0]").grid() == [[0, 0, -9.81], [0, 0, 0]]
     assert parse_param("simulation.cg_max_iterations=10:30:3").grid() == [10, 20, 30]  # integers stay integers
     runs = plan([parse_param("simulation.dt=1,2"), parse_param("simulation.fps=10:30:3")])

@@ -14,7 +14,7 @@ import copy
 import tomllib
 
 from ..errors import SceneError
-from .schema import TABLES
+from .schema import RETIRED, TABLES
 
 
 def parse_value(text: str):
@@ -57,6 +57,8 @@ def check_path(path: str, source: str = "--set") -> tuple[str, str | None, str]:
         form = f"{table}.NAME_OR_NUMBER.KEY" if is_array else f"{table}.KEY"
         raise SceneError(source, f"'{path}': expected {form}")
     key = parts[-1]
+    if key in RETIRED.get(table, {}):
+        raise SceneError(source, f"'{path}': {RETIRED[table][key]}")
     if key not in keys:
         raise SceneError(source, f"'{path}': unknown key '{key}' in [{table}] (allowed: {', '.join(keys)})")
     return table, (parts[1] if is_array else None), key

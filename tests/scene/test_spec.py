@@ -57,3 +57,42 @@ def test_a_scene_dict_builds_the_same_system_as_its_file(tmp_path):
     for s in (a, b):
         s.system.advance(0.01, 1e-3, "symplectic_euler")
     assert np.array_equal(a.system.state.x, b.system.state.x)
+
+
+@pytest.mark.parametrize("obj, field, replacement", [
+    ({"bend": 2.0}, None, "bending_stiffness"),
+    ({"stretch": 50.0}, None, "stretch_stiffness"),
+    ({"torsion": 1.0}, None, "twist_stiffness"),
+    ({"altitude": 1.0}, None, "bending_stiffness"),
+    ({"straight_angle": 4.0}, None, "frame"),
+    ({}, {"kind": "wind", "coupling": 0.01}, "air_drag"),
+])
+def test_retired_keys_name_their_replacement_in_one_line(obj, field, replacement):
+    scene = _scene(**obj)
+    if field is not None:
+        scene["field"] = [field]
+    with pytest.raises(SceneError) as err:
+        build(scene)
+    text = str(err.value)
+    assert "retired" in text and replacement in text and "\n" not in text
+
+
+def test_a_retired_key_in_an_override_names_its_replacement():
+    from hairsim.scene.overrides import check_path
+
+    with pytest.raises(SceneError, match="retired: give bending_stiffness"):
+        check_path("object.hair.bend")
+
+
+@pytest.mark.parametrize("kind, name, other", [("hair", "human_hair", "cotton"), ("cloth", "cotton", "jelly"),
+                                               ("volume", "jelly", "human_hair")])
+def test_presets_fit_their_kind_and_explicit_keys_override_them(kind, name, other):
+    from hairsim.scene.objects import _material
+
+    spec = {k: None for k in ("stretch_stiffness", "bending_stiffness", "twist_stiffness", "shear_stiffness",
+                              "youngs_modulus", "shear_modulus", "radius", "poisson", "damping", "air_drag",
+                              "density")}
+    values, density = _material("here", {**spec, "kind": kind, "material": name, "damping": 0.5})
+    assert values["damping"] == 0.5 and density is not None
+    with pytest.raises(SceneError, match=f"material '{other}' is not for {kind} objects"):
+        _material("here", {**spec, "kind": kind, "material": other})
