@@ -45,27 +45,6 @@ DEFAULTS = dict(stretch_stiffness=2000.0, shear_stiffness=None, poisson=None, be
                 damping=1e-5, air_drag=0.5)  # cotton (hairsim.mesh.material)
 
 
-def cloth_edges(tris: np.ndarray):
-    """Unique edges (e, 2) and bending pairs (b, 2) of a triangle mesh."""
-    tris = np.asarray(tris, dtype=np.int64)
-    half = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
-    opposite = np.concatenate([tris[:, 2], tris[:, 0], tris[:, 1]])
-    key = np.sort(half, axis=1)
-    order = np.lexsort((key[:, 1], key[:, 0]))
-    key, opposite = key[order], opposite[order]
-    new = np.ones(len(key), bool)
-    new[1:] = np.any(key[1:] != key[:-1], axis=1)
-    starts = np.flatnonzero(new)
-    edges = key[starts]
-    ends = np.append(starts[1:], len(key))
-    bends = []
-    for a, b in zip(starts, ends):
-        if b - a >= 2:
-            ops = opposite[a:b]
-            bends += [(ops[i], ops[j]) for i in range(len(ops)) for j in range(i + 1, len(ops)) if ops[i] != ops[j]]
-    return edges, np.asarray(bends, dtype=np.int64).reshape(-1, 2)
-
-
 def _rectangles(x, tris):
     """Pairs of triangles that form rectangles: (k, 4) corners (a, b, c, d) in order around
     the cell, with a-c the shared diagonal."""
@@ -149,7 +128,6 @@ def _triangle_terms(x, tris, y, bend):
             pairs.append((tri[i], tri[j]))
         k = np.clip(np.linalg.lstsq(np.array(cols).T, target, rcond=None)[0], 0.0, None)
         springs += [(i, j, ki) for (i, j), ki in zip(pairs, k)]
-    edges, bends = cloth_edges(tris)
     areas = triangle_areas(x, tris)
     tri_of = {}
     for t, tri in enumerate(tris):

@@ -58,12 +58,6 @@ DEFAULTS = dict(stretch_stiffness=None, bending_stiffness=None, twist_stiffness=
                 shear_modulus=None, radius=None, damping=1e-4, air_drag=2e-4)
 
 
-def air_drag_coefficients(masses, density, air_drag, n_written):
-    """Per-particle drag coefficients [N s/m] of ``air_drag`` per unit length [N s/m^2]:
-    each particle's share of the strand's length (its mass over the linear density)."""
-    return air_drag * masses / density
-
-
 def order_strands(lines: np.ndarray, x: np.ndarray, root: str = "lowest", source: str = "") -> list:
     """Split segments into strands, each an index array from root to tip.
 
@@ -223,9 +217,10 @@ def build_hair(top: Topology, name: str = "hair", density: float | None = None, 
     unused = np.setdiff1d(np.arange(n), top.lines.ravel())
     if len(unused):
         masses[unused] = masses[:n][masses[:n] > 0].mean()
-    ghosts = np.asarray(net.nailed, dtype=np.int64)
     material = np.ones(len(masses), bool)
-    material[ghosts] = False  # the clamps' ghost particles carry no part of the strand
+    material[net.nailed] = False  # the clamps' ghost particles carry no part of the strand
+    material[unused] = False
+    length_share = np.where(material, masses / rho, 0.0)  # [m] of strand each particle stands for
     if mass is not None:
         masses[material] *= float(mass) / masses[material].sum()
     beta = p["damping"]
@@ -242,5 +237,6 @@ def build_hair(top: Topology, name: str = "hair", density: float | None = None, 
     if len(unused):
         notes.append(f"{len(unused)} points on no segment are nailed in place")
     body = Body(name, "hair", x, masses, n, springs, altitude, nailed, {"line": top.lines.copy()}, strands, notes)
-    body.air_drag = air_drag_coefficients(masses, rho, p["air_drag"], n)
+    if p["air_drag"] > 0:  # per unit length [N s/m^2] times each particle's length share
+        body.air_drag = p["air_drag"] * length_share
     return body

@@ -36,11 +36,6 @@ DEFAULTS = dict(youngs_modulus=2e5, poisson=0.25, damping=2e-3, inversion_guard=
 EDGES = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
 
 
-def tetra_edges(tets: np.ndarray) -> np.ndarray:
-    pairs = np.concatenate([tets[:, [a, b]] for a, b in EDGES])
-    return np.unique(np.sort(pairs, axis=1), axis=0)
-
-
 def _multisets():
     return [(i, j, k, l) for i in range(3) for j in range(i, 3) for k in range(j, 3) for l in range(k, 3)]
 
