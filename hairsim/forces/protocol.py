@@ -182,19 +182,28 @@ def each_jacobian(forces, x, v, m, t, blocks):
     """Let every force write its Jacobian rows (njit)."""
 
 
-@overload(each_accumulate, jit_options=OVERLOAD_OPTIONS)
-def _each_accumulate(forces, x, v, m, t, f):
-    if len(forces) == 0:
-        def done(forces, x, v, m, t, f):
-            pass
+def _unrolled(loop, verb) -> None:
+    """Register ``loop(forces, x, v, m, t, out)`` as ``verb`` on each force of the tuple in
+    order: the head, then the loop over the tail (typed recursion, one function per tuple
+    type)."""
 
-        return done
+    @overload(loop, jit_options=OVERLOAD_OPTIONS)
+    def _loop(forces, x, v, m, t, out):
+        if len(forces) == 0:
+            def done(forces, x, v, m, t, out):
+                pass
 
-    def impl(forces, x, v, m, t, f):
-        accumulate(forces[0], x, v, m, t, f)
-        each_accumulate(forces[1:], x, v, m, t, f)
+            return done
 
-    return impl
+        def impl(forces, x, v, m, t, out):
+            verb(forces[0], x, v, m, t, out)
+            loop(forces[1:], x, v, m, t, out)
+
+        return impl
+
+
+_unrolled(each_accumulate, accumulate)
+_unrolled(each_jacobian, jacobian)
 
 
 @overload(each_energy, jit_options=OVERLOAD_OPTIONS)
@@ -207,21 +216,6 @@ def _each_energy(forces, x, m, t):
 
     def impl(forces, x, m, t):
         return energy(forces[0], x, m, t) + each_energy(forces[1:], x, m, t)
-
-    return impl
-
-
-@overload(each_jacobian, jit_options=OVERLOAD_OPTIONS)
-def _each_jacobian(forces, x, v, m, t, blocks):
-    if len(forces) == 0:
-        def done(forces, x, v, m, t, blocks):
-            pass
-
-        return done
-
-    def impl(forces, x, v, m, t, blocks):
-        jacobian(forces[0], x, v, m, t, blocks)
-        each_jacobian(forces[1:], x, v, m, t, blocks)
 
     return impl
 
