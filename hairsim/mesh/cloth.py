@@ -26,7 +26,8 @@ by an edge-edge altitude spring across each interior edge (the hinge, Grinspun e
 2003's discrete-shell weight 3 |e|^2 / (A1 + A2)).
 
 Every spring is damped in proportion, kd = damping x ks (``damping`` [s]). Masses: areal
-density x triangle area, a third to each vertex.
+density x area, a quarter of each rectangle and a third of each other triangle to each
+vertex.
 """
 
 from __future__ import annotations
@@ -146,13 +147,32 @@ def _triangle_terms(x, tris, y, bend):
     return springs, alt
 
 
-def _network(x, tris, p):
-    """Springs (i, j, ks) merged per pair, and edge-edge altitude terms (a, b, c, d, ks)."""
-    c11, g = _membrane(p)
+def _cells(x, tris):
+    """(rectangles (k, 4), the triangles in no rectangle (t, 3))."""
     cells = _rectangles(x, tris)
-    springs, alt = _rectangle_terms(x, cells, c11, g, p["bending_stiffness"])
     covered = set(map(tuple, np.sort(np.concatenate([cells[:, [0, 1, 2]], cells[:, [0, 2, 3]]]), axis=1).tolist()))
     rest = np.array([t for t in tris if tuple(sorted(t.tolist())) not in covered], dtype=np.int64).reshape(-1, 3)
+    return cells, rest
+
+
+def _masses(x, cells, rest, density, total):
+    """Lumped masses: a quarter of each rectangle to each corner (so the diagonal's
+    direction does not show), a third of each other triangle to each vertex."""
+    areas = [np.linalg.norm(x[cells[:, 1]] - x[cells[:, 0]], axis=1) * np.linalg.norm(x[cells[:, 3]] - x[cells[:, 0]],
+                                                                                      axis=1), triangle_areas(x, rest)]
+    parts = [(cells, areas[0]), (rest, areas[1])]
+    if total is not None:
+        area = areas[0].sum() + areas[1].sum()
+        if area <= 0:
+            raise ValueError("cannot spread a total mass over cells of zero measure")
+        density = float(total) / area
+    return sum(lump(len(x), c, a, density=density) for c, a in parts)
+
+
+def _network(x, cells, rest, p):
+    """Springs (i, j, ks) merged per pair, and edge-edge altitude terms (a, b, c, d, ks)."""
+    c11, g = _membrane(p)
+    springs, alt = _rectangle_terms(x, cells, c11, g, p["bending_stiffness"])
     if len(rest):
         s2, a2 = _triangle_terms(x, rest, p["stretch_stiffness"], p["bending_stiffness"])
         springs, alt = springs + s2, alt + a2
@@ -171,12 +191,12 @@ def build_cloth(top: Topology, name: str = "cloth", density: float | None = 0.15
     if len(top.triangles) == 0:
         raise MeshError(top.source or "<generated>", "a cloth object needs triangle (or quad) cells")
     x = top.points
-    masses = lump(len(x), top.triangles, triangle_areas(x, top.triangles),
-                  density=None if mass is not None else density, total=mass)
+    cells, rest = _cells(x, top.triangles)
+    masses = _masses(x, cells, rest, None if mass is not None else density, mass)
     unused = masses == 0
     if unused.any():
         masses[unused] = masses[~unused].mean()
-    merged, alt = _network(x, top.triangles, p)
+    merged, alt = _network(x, cells, rest, p)
     pairs = np.array(list(merged), dtype=np.int64).reshape(-1, 2)
     ks = np.array(list(merged.values()))
     beta = p["damping"]

@@ -78,3 +78,4 @@ def test_the_triangulation_does_not_show_in_a_hanging_sheet():
     assert sag > 1e-3  # it does sag (a soft membrane: 20 N/m)
     assert abs(sag / sag_m - 1) < 0.02
     assert abs(side) < 0.02 * sag and abs(side_m) < 0.02 * sag
+    assert abs(side) < 1e-9 * sag  # rectangle constants and masses: the network is mirror-symmetric
