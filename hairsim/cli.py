@@ -262,7 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--overwrite", action="store_true", help="replace the files of a previous run in --out")
     run.add_argument("--resume", action="store_true", help="continue the run in DIR from its last frame")
     run.add_argument("--set", action="append", metavar="PATH=VALUE",
-                     help="set a scene key, e.g. simulation.dt=1e-4 or object.hair.bend=2.0 (repeatable)")
+                     help="set a scene key, e.g. simulation.dt=1e-4 or object.hair.bending_stiffness=2e-8 (repeatable)")
     run.set_defaults(func=_cmd_run)
     check = sub.add_parser("check", help="validate a scene and build every object; print counts and dt advice")
     check.add_argument("scene")

@@ -2,7 +2,7 @@
 `hairsim sweep --param` do.
 
 A path is ``table.key`` for a plain table (``simulation.dt``, ``render.width``) and
-``table.which.key`` for an array of tables (``object.hair.bend``, ``collider.1.radius``),
+``table.which.key`` for an array of tables (``object.hair.bending_stiffness``, ``collider.1.radius``),
 where ``which`` is a table's ``name`` (an object without one is named after its kind, as
 the scene names it) or its 1-based position. A value is written in TOML (``1e-3``,
 ``true``, ``"lines"``, ``[0, 0, -9.81]``); a bare word is taken as a string.
