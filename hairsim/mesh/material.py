@@ -15,8 +15,9 @@ Presets (``material = "NAME"``; explicit keys override them). Sources:
   rigidity B in gf cm^2/cm x 9.81e-5 = N m, shear stiffness G in gf/(cm deg) x 56.2 =
   N/m): tensile stiffness [N/m], shear stiffness [N/m], B [N m], areal density
   [kg/m^2]. Cotton shirting B ~ 0.1 gf cm^2/cm, silk ~ 0.02, denim ~ 0.2.
-* ``jelly``: a firm gelatin dessert gel, E = 20 kPa, nu = 0.45, 1,050 kg/m^3 (gelatin
-  gels span about 1-100 kPa with concentration); ``rubber``: natural rubber, E = 2 MPa, nu = 0.49 (Gent, "Engineering with
+* ``jelly``: a firm gelatin gum, E = 100 kPa, nu = 0.45, 1,050 kg/m^3 (gelatin gels
+  span about 1-100 kPa with concentration; softer ones invert on a 40 cm drop, see
+  ``hairsim.mesh.volume``); ``rubber``: natural rubber, E = 2 MPa, nu = 0.49 (Gent, "Engineering with
   Rubber", 3rd ed., ch. 2). The spring network realises nu <= 0.25 (Cauchy's relation);
   see ``hairsim.mesh.volume``.
 """
@@ -32,7 +33,7 @@ PRESETS = {
     "silk": dict(kind="cloth", stretch_stiffness=500.0, shear_stiffness=10.0, bending_stiffness=2e-6, density=0.06),
     "denim": dict(kind="cloth", stretch_stiffness=5000.0, shear_stiffness=130.0, bending_stiffness=2e-5,
                   density=0.35),
-    "jelly": dict(kind="volume", youngs_modulus=2e4, poisson=0.45, density=1050.0),
+    "jelly": dict(kind="volume", youngs_modulus=1e5, poisson=0.45, density=1050.0),
     "rubber": dict(kind="volume", youngs_modulus=2e6, poisson=0.49, density=1100.0),
 }
 

@@ -12,7 +12,11 @@ cantilever's droop depends on E alone.
 
 The 7 altitude springs of each tetrahedron (Selle et al. 2008, section 3) guard against
 inversion only: their stiffness is ``inversion_guard`` x mu x (mean edge length), small
-enough (default 1%) not to change the calibrated response.
+enough (default 1%) not to change the calibrated response much. They act at every strain,
+so a strong guard stiffens the body (20% makes a beam 1.8x stiffer); a weak one does not
+stop a soft body from inverting on a hard impact (a 30 cm cube at E = 50 kPa dropped 40
+cm inverts, at 100 kPa it does not). A guard that engages only near inversion is the
+mend (not built yet).
 
 Every spring is damped in proportion, kd = damping x ks (``damping`` [s]). Masses:
 density [kg/m^3] x volume, a quarter to each vertex.
