@@ -64,6 +64,7 @@ def test_implicit_energy_never_increases_without_external_work():
     assert e[-1] < e[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["implicit_euler", "selle"])
 def test_cloth_64_at_realistic_mass_hangs_from_two_corners_at_h_1_60(name):
     n = 64
@@ -140,6 +141,7 @@ def test_flattened_or_inverted_tetrahedra_recover_within_a_second(how):
     assert np.all(vol > 0)
 
 
+@pytest.mark.slow
 def test_implicit_agrees_with_rk4_at_tiny_steps_on_a_damped_strand():
     def final(integrator, dt):
         body = build_hair(validate(helix_strands([[0, 0, 0]], segments=8, radius=0.02)), density=1e-3,

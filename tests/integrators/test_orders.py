@@ -121,6 +121,7 @@ def _energy_history(name, w_h, periods, samples_per_period=8):
 SWING = {"symplectic_euler": lambda c: c / (1 - c * c / 4), "velocity_verlet": lambda c: c * c / 4}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SWING)
 def test_symplectic_energy_has_no_drift(name):
     w_h = 0.1
