@@ -38,6 +38,11 @@ PARALLEL_MIN_PARTICLES = 512
 
 PLANE, SPHERE, CAPSULE = 0, 1, 2
 
+#: m/s: impacts slower than this are inelastic (PhysX's default bounce threshold), so a
+#: bouncing particle comes to rest: it must exceed the k_r g h / (1 + k_r) a resting
+#: particle would keep bouncing at (0.08 m/s at h = 1/60).
+BOUNCE_THRESHOLD = 0.2
+
 
 @dataclass(frozen=True)
 class Plane:
@@ -46,6 +51,7 @@ class Plane:
     restitution: float = 0.0
     friction: float = 0.0
     eps: float = 1e-4
+    bounce_threshold: float = BOUNCE_THRESHOLD
 
 
 @dataclass(frozen=True)
@@ -55,6 +61,7 @@ class Sphere:
     restitution: float = 0.0
     friction: float = 0.0
     eps: float = 1e-4
+    bounce_threshold: float = BOUNCE_THRESHOLD
     times: tuple = ()  # keyframed centre: times (k,) [s] and centers (k, 3) [m]
     centers: tuple = ()
 
@@ -74,6 +81,7 @@ class Capsule:
     restitution: float = 0.0
     friction: float = 0.0
     eps: float = 1e-4
+    bounce_threshold: float = BOUNCE_THRESHOLD
 
 
 class ColliderModel(NamedTuple):
@@ -86,10 +94,12 @@ class ColliderModel(NamedTuple):
     col_kr: np.ndarray  # (c,) restitution
     col_mu: np.ndarray  # (c,) friction
     col_eps: np.ndarray  # (c,) contact thickness [m]
+    col_bounce: np.ndarray  # (c,) bounce threshold [m/s]
     col_key_ptr: np.ndarray  # (c+1,) keyframes of moving centres
     col_key_t: np.ndarray
     col_key_x: np.ndarray
     col_h: np.ndarray  # (1,) the current substep [s], written by the frame loops
+    col_skip: np.ndarray  # (2,) int64: particles lo <= i < hi (virtual ones) do not collide
 
 
 def _check(c):
@@ -99,18 +109,22 @@ def _check(c):
         raise ValueError(f"collider friction must be >= 0, got {c.friction}")
     if not (c.eps > 0):
         raise ValueError("collider eps must be > 0")
+    if not (c.bounce_threshold >= 0):
+        raise ValueError(f"collider bounce_threshold must be >= 0, got {c.bounce_threshold}")
 
 
-def pack(colliders) -> ColliderModel:
+def pack(colliders, skip=(0, 0)) -> ColliderModel:
+    """The colliders as arrays; particles skip[0] <= i < skip[1] pass through them (hair's
+    virtual frame particles: the visible strand rests on what it touches)."""
     colliders = list(colliders)
     n = len(colliders)
     kind = np.zeros(n, np.int64)
     geom, geom2 = np.zeros((n, 8)), np.zeros((n, 4))
-    kr, mu, eps = np.zeros(n), np.zeros(n), np.zeros(n)
+    kr, mu, eps, bounce = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     ptr, key_t, key_x = [0], [], []
     for k, c in enumerate(colliders):
         _check(c)
-        kr[k], mu[k], eps[k] = c.restitution, c.friction, c.eps
+        kr[k], mu[k], eps[k], bounce[k] = c.restitution, c.friction, c.eps, c.bounce_threshold
         if isinstance(c, Plane):
             nrm = np.asarray(c.normal, dtype=np.float64)
             if not np.linalg.norm(nrm) > 0:
@@ -136,9 +150,10 @@ def pack(colliders) -> ColliderModel:
         else:
             raise TypeError(f"unknown collider {c!r}")
         ptr.append(ptr[-1] + (len(key_t[-1]) if isinstance(c, Sphere) and len(c.times) else 0))
-    return ColliderModel(kind, geom, geom2, kr, mu, eps, np.asarray(ptr, np.int64),
+    return ColliderModel(kind, geom, geom2, kr, mu, eps, bounce, np.asarray(ptr, np.int64),
                          np.concatenate(key_t) if key_t else np.zeros(0),
-                         np.concatenate(key_x).reshape(-1, 3) if key_x else np.zeros((0, 3)), np.zeros(1))
+                         np.concatenate(key_x).reshape(-1, 3) if key_x else np.zeros((0, 3)), np.zeros(1),
+                         np.asarray(skip, np.int64).reshape(2))
 
 
 # The kernels below use scalar arithmetic only: a small numpy temporary inside these
@@ -167,7 +182,7 @@ def _radial(r0, r1, r2, radius):
 
 
 @njit(inline="always")
-def _distance(kinds, g, g2, kp, kt, kx, k, p0, p1, p2, t):
+def point_distance(kinds, g, g2, kp, kt, kx, k, p0, p1, p2, t):
     """Signed distance d, outward normal (n0, n1, n2) and collider velocity (w0, w1, w2)
     at point p, time t."""
     kind = kinds[k]
@@ -214,7 +229,7 @@ def _impact_fraction(kinds, g, g2, kp, kt, kx, k, x0, y0, z0, x1, y1, z1, t0, t1
             return -1.0
         s = (-b - np.sqrt(disc)) / (2.0 * a)
         return s if 0.0 <= s <= 1.0 else -1.0
-    d, _, _, _, _, _, _ = _distance(kinds, g, g2, kp, kt, kx, k, x1, y1, z1, t1)
+    d, _, _, _, _, _, _ = point_distance(kinds, g, g2, kp, kt, kx, k, x1, y1, z1, t1)
     return 1.0 if d < 0.0 else -1.0
 
 
@@ -222,28 +237,28 @@ def _impact_fraction(kinds, g, g2, kp, kt, kx, k, x0, y0, z0, x1, y1, z1, t0, t1
 def collide(col, x_prev, x, v, inv_mass, t0, t1):
     """Collision response after a substep from t0 to t1 (x_prev: positions at t0)."""
     _collide(col.col_kind, col.col_geom, col.col_geom2, col.col_key_ptr, col.col_key_t, col.col_key_x,
-             col.col_kr, col.col_mu, x_prev, x, v, inv_mass, t0, t1)
+             col.col_kr, col.col_mu, col.col_bounce, col.col_skip, x_prev, x, v, inv_mass, t0, t1)
 
 
 @njit
-def _collide(kinds, g, g2, kp, kt, kx, kr_all, mu_all, x_prev, x, v, inv_mass, t0, t1):
+def _collide(kinds, g, g2, kp, kt, kx, kr_all, mu_all, bounce, skip, x_prev, x, v, inv_mass, t0, t1):
     if x.shape[0] >= PARALLEL_MIN_PARTICLES:
-        _collide_parallel(kinds, g, g2, kp, kt, kx, kr_all, mu_all, x_prev, x, v, inv_mass, t0, t1)
+        _collide_parallel(kinds, g, g2, kp, kt, kx, kr_all, mu_all, bounce, skip, x_prev, x, v, inv_mass, t0, t1)
     else:
         for i in range(x.shape[0]):
-            _collide_one(i, kinds, g, g2, kp, kt, kx, kr_all, mu_all, x_prev, x, v, inv_mass, t0, t1)
+            _collide_one(i, kinds, g, g2, kp, kt, kx, kr_all, mu_all, bounce, skip, x_prev, x, v, inv_mass, t0, t1)
 
 
 @pnjit
-def _collide_parallel(kinds, g, g2, kp, kt, kx, kr_all, mu_all, x_prev, x, v, inv_mass, t0, t1):
+def _collide_parallel(kinds, g, g2, kp, kt, kx, kr_all, mu_all, bounce, skip, x_prev, x, v, inv_mass, t0, t1):
     for i in prange(x.shape[0]):
-        _collide_one(i, kinds, g, g2, kp, kt, kx, kr_all, mu_all, x_prev, x, v, inv_mass, t0, t1)
+        _collide_one(i, kinds, g, g2, kp, kt, kx, kr_all, mu_all, bounce, skip, x_prev, x, v, inv_mass, t0, t1)
 
 
 @njit(inline="always")
-def _collide_one(i, kinds, g, g2, kp, kt, kx, kr_all, mu_all, x_prev, x, v, inv_mass, t0, t1):
+def _collide_one(i, kinds, g, g2, kp, kt, kx, kr_all, mu_all, bounce, skip, x_prev, x, v, inv_mass, t0, t1):
     h = t1 - t0
-    if inv_mass[i] != 0.0:
+    if inv_mass[i] != 0.0 and not skip[0] <= i < skip[1]:
         for k in range(kinds.shape[0]):
             s = _impact_fraction(kinds, g, g2, kp, kt, kx, k, x_prev[i, 0], x_prev[i, 1], x_prev[i, 2], x[i, 0], x[i, 1], x[i, 2], t0, t1)
             if s < 0.0:
@@ -251,16 +266,16 @@ def _collide_one(i, kinds, g, g2, kp, kt, kx, kr_all, mu_all, x_prev, x, v, inv_
             h0 = x_prev[i, 0] + s * (x[i, 0] - x_prev[i, 0])
             h1 = x_prev[i, 1] + s * (x[i, 1] - x_prev[i, 1])
             h2 = x_prev[i, 2] + s * (x[i, 2] - x_prev[i, 2])
-            d, n0, n1, n2, w0, w1, w2 = _distance(kinds, g, g2, kp, kt, kx, k, h0, h1, h2, t0 + s * h)
+            d, n0, n1, n2, w0, w1, w2 = point_distance(kinds, g, g2, kp, kt, kx, k, h0, h1, h2, t0 + s * h)
             r0, r1, r2 = v[i, 0] - w0, v[i, 1] - w1, v[i, 2] - w2
             vn = r0 * n0 + r1 * n1 + r2 * n2
             if vn < 0.0:
                 t_0, t_1, t_2 = r0 - vn * n0, r1 - vn * n1, r2 - vn * n2
                 vtl = np.sqrt(t_0 * t_0 + t_1 * t_1 + t_2 * t_2)
                 scale = 1.0
+                kr = kr_all[k] if -vn > bounce[k] else 0.0
                 if vtl > 0.0:
-                    scale = max(0.0, 1.0 - mu_all[k] * (1.0 + kr_all[k]) * (-vn) / vtl)
-                kr = kr_all[k]
+                    scale = max(0.0, 1.0 - mu_all[k] * (1.0 + kr) * (-vn) / vtl)
                 v[i, 0] = scale * t_0 - kr * vn * n0 + w0
                 v[i, 1] = scale * t_1 - kr * vn * n1 + w1
                 v[i, 2] = scale * t_2 - kr * vn * n2 + w2
@@ -268,7 +283,7 @@ def _collide_one(i, kinds, g, g2, kp, kt, kx, kr_all, mu_all, x_prev, x, v, inv_
             x[i, 0] = h0 + rest * v[i, 0]
             x[i, 1] = h1 + rest * v[i, 1]
             x[i, 2] = h2 + rest * v[i, 2]
-            d1, m0, m1, m2, u0, u1, u2 = _distance(kinds, g, g2, kp, kt, kx, k, x[i, 0], x[i, 1], x[i, 2], t1)
+            d1, m0, m1, m2, u0, u1, u2 = point_distance(kinds, g, g2, kp, kt, kx, k, x[i, 0], x[i, 1], x[i, 2], t1)
             if d1 < 0.0:  # still inside (started inside, or pushed by a moving collider)
                 x[i, 0] -= d1 * m0
                 x[i, 1] -= d1 * m1
@@ -285,29 +300,29 @@ def contact_forces(col, x, v, inv_mass, t, f):
     """Cancel the inward normal force of particles in contact (F' = F_T) and apply
     Coulomb friction at the force level (see the module docstring)."""
     _contact(col.col_kind, col.col_geom, col.col_geom2, col.col_key_ptr, col.col_key_t, col.col_key_x,
-             col.col_mu, col.col_eps, col.col_h[0], x, v, inv_mass, t, f)
+             col.col_mu, col.col_eps, col.col_h[0], col.col_skip, x, v, inv_mass, t, f)
 
 
 @njit
-def _contact(kinds, g, g2, kp, kt, kx, mu_all, eps, h, x, v, inv_mass, t, f):
+def _contact(kinds, g, g2, kp, kt, kx, mu_all, eps, h, skip, x, v, inv_mass, t, f):
     if x.shape[0] >= PARALLEL_MIN_PARTICLES:
-        _contact_parallel(kinds, g, g2, kp, kt, kx, mu_all, eps, h, x, v, inv_mass, t, f)
+        _contact_parallel(kinds, g, g2, kp, kt, kx, mu_all, eps, h, skip, x, v, inv_mass, t, f)
     else:
         for i in range(x.shape[0]):
-            _contact_one(i, kinds, g, g2, kp, kt, kx, mu_all, eps, h, x, v, inv_mass, t, f)
+            _contact_one(i, kinds, g, g2, kp, kt, kx, mu_all, eps, h, skip, x, v, inv_mass, t, f)
 
 
 @pnjit
-def _contact_parallel(kinds, g, g2, kp, kt, kx, mu_all, eps, h, x, v, inv_mass, t, f):
+def _contact_parallel(kinds, g, g2, kp, kt, kx, mu_all, eps, h, skip, x, v, inv_mass, t, f):
     for i in prange(x.shape[0]):
-        _contact_one(i, kinds, g, g2, kp, kt, kx, mu_all, eps, h, x, v, inv_mass, t, f)
+        _contact_one(i, kinds, g, g2, kp, kt, kx, mu_all, eps, h, skip, x, v, inv_mass, t, f)
 
 
 @njit(inline="always")
-def _contact_one(i, kinds, g, g2, kp, kt, kx, mu_all, eps, h, x, v, inv_mass, t, f):
-    if inv_mass[i] != 0.0:
+def _contact_one(i, kinds, g, g2, kp, kt, kx, mu_all, eps, h, skip, x, v, inv_mass, t, f):
+    if inv_mass[i] != 0.0 and not skip[0] <= i < skip[1]:
         for k in range(kinds.shape[0]):
-            d, n0, n1, n2, w0, w1, w2 = _distance(kinds, g, g2, kp, kt, kx, k, x[i, 0], x[i, 1], x[i, 2], t)
+            d, n0, n1, n2, w0, w1, w2 = point_distance(kinds, g, g2, kp, kt, kx, k, x[i, 0], x[i, 1], x[i, 2], t)
             if d >= eps[k]:
                 continue
             r0, r1, r2 = v[i, 0] - w0, v[i, 1] - w1, v[i, 2] - w2
@@ -346,5 +361,5 @@ def distances(colliders_model, x, t=0.0):
 def _distances(col, x, t, out):
     for i in range(x.shape[0]):
         for k in range(col.col_kind.shape[0]):
-            out[i, k] = _distance(col.col_kind, col.col_geom, col.col_geom2, col.col_key_ptr, col.col_key_t,
+            out[i, k] = point_distance(col.col_kind, col.col_geom, col.col_geom2, col.col_key_ptr, col.col_key_t,
                                   col.col_key_x, k, x[i, 0], x[i, 1], x[i, 2], t)[0]

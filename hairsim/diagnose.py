@@ -1,5 +1,6 @@
 """Blow-up detection: after each frame the state must be finite, with bounded speeds
-and strains; otherwise SimulationDiverged says where, when, and what to try."""
+and strains, and no jump against the previous frame that no external work explains;
+otherwise SimulationDiverged says where, when, and what to try."""
 
 from __future__ import annotations
 
@@ -10,6 +11,11 @@ from .forces import Springs
 
 MAX_SPEED = 1e3  # m/s: far beyond anything these scenes do on purpose
 MAX_STRAIN = 10.0  # springs stretched to 11 times their rest length
+#: Against the previous frame: a strain above JUMP_STRAIN that also grew JUMP_FACTOR-fold,
+#: or a kinetic energy JUMP_KINETIC times the last plus what falling freely for
+#: FREE_FALL_FRAMES frames from rest gives every particle (a release, a gust, a scripted
+#: start all stay far below it; a solver pumping energy through contact does not).
+JUMP_STRAIN, JUMP_FACTOR, JUMP_KINETIC, FREE_FALL_FRAMES = 1.0, 5.0, 100.0, 10.0
 
 
 def max_strain(system) -> float:
@@ -22,9 +28,28 @@ def max_strain(system) -> float:
     return worst
 
 
-def check(system, frame: int, dt: float, stable: float | None, strain: float | None = None) -> None:
-    """Raise SimulationDiverged if the state is not finite or not bounded. ``stable`` is
-    the stable-step estimate (from the initial state) quoted in the diagnosis."""
+def _jump(system, previous, strain, frame_dt):
+    """What jumped against the ``previous`` frame's summary entry, or None."""
+    if previous is None:
+        return None
+    s = system.state
+    if strain > JUMP_STRAIN and strain > JUMP_FACTOR * previous["max_strain"]:
+        return f"spring strain jumped from {previous['max_strain']:.3g} to {strain:.3g} in one frame"
+    g = float(np.linalg.norm(system.gravity_vector))
+    fall = 0.5 * float(s.mass[s.inv_mass > 0].sum()) * (g * FREE_FALL_FRAMES * frame_dt) ** 2
+    kinetic = system.kinetic_energy()
+    if kinetic > JUMP_KINETIC * previous["kinetic"] + fall:
+        return (f"kinetic energy jumped from {previous['kinetic']:.3g} J to {kinetic:.3g} J in one frame, "
+                "more than any external work explains")
+    return None
+
+
+def check(system, frame: int, dt: float, stable: float | None, strain: float | None = None, previous=None,
+          frame_dt: float = 0.0) -> None:
+    """Raise SimulationDiverged if the state is not finite or not bounded, or if it jumped
+    against ``previous`` (the last frame's summary entry: kinetic, max_strain) over a frame
+    of ``frame_dt``. ``stable`` is the stable-step estimate (from the initial state) quoted
+    in the diagnosis."""
     s = system.state
     finite = np.isfinite(s.x).all(axis=1) & np.isfinite(s.v).all(axis=1)
     speed = np.where(finite, np.linalg.norm(np.where(finite[:, None], s.v, 0.0), axis=1), np.inf)
@@ -36,6 +61,8 @@ def check(system, frame: int, dt: float, stable: float | None, strain: float | N
         reason = f"speed {speed.max():.3g} m/s above {MAX_SPEED:g} m/s"
     elif strain > MAX_STRAIN:
         reason = f"spring strain {strain:.3g} above {MAX_STRAIN:g}"
+    else:
+        reason = _jump(system, previous, strain, frame_dt)
     if reason is None:
         return
     worst = np.argsort(-speed, kind="stable")[:5]

@@ -77,6 +77,7 @@ class Model:
         self.colliders = list(colliders)
         self.scripts = Scripts()
         self.strain_limits = None
+        self.collision_skip = (0, 0)  # particles lo <= i < hi do not collide (virtual ones)
         self._attached = []  # (i, j, rest, ks, kd)
         self._mouse = {}  # particle -> (ks, kd, times, targets)
         self._packed, self._packed_n = None, -1
@@ -188,7 +189,7 @@ class Model:
         flags = Flags(bool(self.colliders), bool(self.scripts), self.strain_limits is not None,
                       any(getattr(f, "velocity_dependent", True) for f in forces) or bool(self.colliders), fuse, uses_f)
         self._packed = ModelPacked(tuple(packed), allocate(cat["point"], cat["pair"], cat["rank"]),
-                                   collide.pack(self.colliders), self.scripts.pack(), limits, flags)
+                                   collide.pack(self.colliders, self.collision_skip), self.scripts.pack(), limits, flags)
         self._packed_n = n
         self._python_group = forces[-1] if isinstance(forces[-1], PythonForces) else None  # keeps it alive
         return self._packed

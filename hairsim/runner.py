@@ -174,10 +174,13 @@ def _simulate(scene, integrator, writer, summary, start, stable, opts):
             substeps = system.advance(frame_dt, scene.dt, integrator)
             wall = time.perf_counter() - t0
             strain = diagnose.max_strain(system)
-            diagnose.check(system, k, scene.dt, stable if np.isfinite(stable) else None, strain)
+            diagnose.check(system, k, scene.dt, stable if np.isfinite(stable) else None, strain,
+                           previous=summary["frames"][-1], frame_dt=frame_dt)
             entry = _frame_entry(system, substeps, wall, strain)
             if not integrator.explicit:
-                entry["cg_iterations"] = int(system.stats[0])
+                cg, residual, capped, newton = system.stats
+                entry.update(cg_iterations=int(cg), solver_iterations=int(cg), newton_iterations=int(newton),
+                             solver_residual=float(residual), capped_solves=int(capped))
             summary["frames"].append(entry)
             writer.frame(k, system.t)
             writer.write("checkpoint.npz", _checkpoint(scene, k))
@@ -240,4 +243,5 @@ def _frame_entry(system, substeps, wall, strain=None):
     return {"t": float(s.t), "kinetic": system.kinetic_energy(), "potential": float(system.potential_energy()),
             "max_speed": float(speed.max()) if len(speed) else 0.0,
             "max_strain": float(diagnose.max_strain(system) if strain is None else strain),
-            "substeps": int(substeps), "cg_iterations": None, "wall_s": float(wall)}
+            "substeps": int(substeps), "cg_iterations": None, "solver_iterations": None, "newton_iterations": None,
+            "solver_residual": None, "capped_solves": None, "wall_s": float(wall)}

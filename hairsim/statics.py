@@ -51,7 +51,8 @@ def _newton_direction(packed, state, free, f, shift, tol):
     pl = pcg.plan(packed.blocks, n, "jacobi")
     dx = np.zeros((n, 3))
     rhs = np.where(free[:, None], f, 0.0)
-    pcg.solve(packed.blocks, shift * state.mass, 1.0, 0.0, free, rhs, dx, tol, 50 * n, pl, pcg.workspace(n))
+    pcg.solve(packed.blocks, shift * state.mass, 1.0, 0.0, free, rhs, dx, tol, 50 * n, pl, pcg.workspace(n),
+              *pcg.no_filter(n))
     return dx
 
 

@@ -53,7 +53,7 @@ class System:
         Scheduled events.
     stats : ndarray (4,) float64
         Of the last ``advance``: solver iterations, the largest final relative residual,
-        the solves that hit their cap (implicit integrators; 0 otherwise).
+        the solves that hit their cap, Newton iterations (implicit integrators; 0 otherwise).
     """
 
     def __init__(self, state: State, forces=(), colliders=()):
@@ -312,4 +312,5 @@ class System:
         self.stats[0] += stats[0]
         self.stats[1] = max(self.stats[1], stats[1])
         self.stats[2] += stats[2]
+        self.stats[3] += stats[3]
         s.t = t0 + count * h

@@ -8,6 +8,7 @@ from hairsim.collide import Plane, Sphere, distances, pack
 from hairsim.forces import Gravity
 from hairsim.mesh import build_cloth, build_hair, validate
 from hairsim.mesh.generators import cloth_grid, straight_strands
+from hairsim.mesh.material import preset
 from hairsim.state import State
 from hairsim.system import System
 from hairsim.stability import estimate_dt
@@ -128,3 +129,62 @@ def test_moving_sphere_pushes_every_hair_particle_out():
         assert d.min() > -1e-9
         pushed = max(pushed, np.abs(asm.system.state.x[: asm.n_written] - start).max())
     assert pushed > 0.02  # the sweep really moved hair
+
+
+@pytest.mark.parametrize("integrator", ["symplectic_euler", "implicit_euler", "selle"])
+def test_bouncing_particle_comes_to_rest(integrator):
+    """With k_r = 0.5 the bounces shrink geometrically until they are slower than the
+    bounce threshold, and then the particle rests: |v| <= 1e-6 m/s within 3 s."""
+    system = ball(0.2, [Plane(restitution=0.5)])
+    bounced = False
+    for _ in range(90):
+        system.advance(1 / 30, 1 / 240, integrator)
+        bounced = bounced or system.state.v[0, 2] > 0.5
+        assert system.state.x[0, 2] >= -1e-12
+    assert bounced and np.abs(system.state.v[0]).max() <= 1e-6
+
+
+@pytest.mark.parametrize("h", [1e-4, 1 / 240, 1 / 60])
+@pytest.mark.parametrize("integrator", ["symplectic_euler", "implicit_euler"])
+def test_bouncing_particle_sticks_on_a_slope(h, integrator):
+    """20 degree slope, mu = 0.5 > tan 20, k_r = 0.5: after landing it moves under 1 mm in
+    5 s (it used to creep at up to 19 mm/s, bouncing on every substep)."""
+    theta = np.radians(20.0)
+    normal = (0.0, -np.sin(theta), np.cos(theta))
+    system = ball(0.05, [Plane(normal=normal, friction=0.5, restitution=0.5)])
+    for _ in range(30):  # 1 s: falls 5 cm, lands, bounces out
+        system.advance(1 / 30, h, integrator)
+    landed = system.state.x[0].copy()
+    for _ in range(150):
+        system.advance(1 / 30, h, integrator)
+    assert np.linalg.norm(system.state.x[0] - landed) < 1e-3
+
+
+def test_bounce_threshold_makes_slow_impacts_inelastic():
+    fast = ball(0.01, [Plane(restitution=1.0, bounce_threshold=0.2)], v0=(0.0, 0.0, -1.0))
+    slow = ball(0.01, [Plane(restitution=1.0, bounce_threshold=2.0)], v0=(0.0, 0.0, -1.0))
+    for system in (fast, slow):
+        for _ in range(3):
+            system.advance(1 / 100, 1e-4, "symplectic_euler")
+    assert fast.state.v[0, 2] > 0.8  # bounced back at about 1 m/s (less the 2 cm/s g takes after)
+    assert abs(slow.state.v[0, 2]) < 1e-9  # stopped: 1 m/s is under its threshold
+
+
+@pytest.mark.parametrize("integrator", ["implicit_euler", "selle"])
+def test_straight_strand_rests_on_a_sphere_with_its_visible_particles(integrator):
+    """The frame particles pass through colliders, so the written strand itself touches:
+    within eps + 0.5 mm of the surface where it drapes, never inside."""
+    r, eps = 0.1, 1e-4
+    root = np.array([[-0.15, 0.0, 0.12]])
+    strands = straight_strands(root, length=0.3, segments=30, direction=(1.0, 0.0, 0.0))
+    body = build_hair(validate(strands), **preset("human_hair", "hair"))
+    asm = assemble([body], drag=2.0)
+    asm.system.colliders.append(Sphere(center=(0.0, 0.0, 0.0), radius=r, eps=eps, friction=0.3))
+    asm.system.forces_changed()
+    for _ in range(60):
+        asm.system.advance(1 / 30, 1 / 240, integrator)
+    d = np.linalg.norm(asm.system.state.x[: asm.n_written], axis=1) - r
+    assert d.min() > -1e-9
+    touching = d < 0.02
+    assert touching.sum() >= 3
+    assert d[touching].min() <= eps + 5e-4

@@ -3,13 +3,13 @@ stable-step estimate read. Each states its order and cites its source."""
 
 from __future__ import annotations
 
-from .implicit import ImplicitEuler, Selle
+from .implicit import BaraffWitkin, ImplicitEuler, Selle
 from .protocol import run_frame
 from .runge_kutta import RK4, ExplicitEuler, Midpoint
 from .symplectic import SymplecticEuler, VelocityVerlet
 
 INTEGRATORS = {cls.name: cls for cls in (ExplicitEuler, Midpoint, RK4, SymplecticEuler, VelocityVerlet,
-                                         ImplicitEuler, Selle)}
+                                         ImplicitEuler, BaraffWitkin, Selle)}
 IMPLICIT = tuple(name for name, cls in INTEGRATORS.items() if not cls.explicit)
 
 
@@ -23,5 +23,5 @@ def get(name: str, **options):
     return cls(**options)
 
 
-__all__ = ["INTEGRATORS", "IMPLICIT", "get", "run_frame", "ImplicitEuler", "Selle", "ExplicitEuler", "Midpoint",
+__all__ = ["INTEGRATORS", "IMPLICIT", "get", "run_frame", "ImplicitEuler", "BaraffWitkin", "Selle", "ExplicitEuler", "Midpoint",
            "RK4", "SymplecticEuler", "VelocityVerlet"]

@@ -11,7 +11,7 @@ x'' = -lam x - gamma x', which the stable-step estimate reads), plus
   advances x and v over one substep (the model's parts: see ``model.ModelPacked``);
   ``finish`` (optional, same arguments) runs after the substep's strain limits, scripts
   and collisions (Selle's second half step). ``stats`` (4,) accumulates solver
-  iterations, the largest final relative residual, and the solves that hit their cap.
+  iterations, the largest final relative residual, the solves that hit their cap, and Newton iterations.
 
 ``run_frame`` is the only substep loop in hairsim.
 """
@@ -29,8 +29,8 @@ from ..strain_limit import limit_strain
 STEP = Dispatch("step")
 FINISH = Dispatch("finish")
 
-#: stats slots
-ITERATIONS, RESIDUAL, CAPPED = 0, 1, 2
+#: stats slots: CG iterations, the largest final relative residual, capped solves, Newton iterations
+ITERATIONS, RESIDUAL, CAPPED, NEWTON = 0, 1, 2, 3
 
 
 def register(cls, step, finish=None) -> None:

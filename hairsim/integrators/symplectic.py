@@ -180,11 +180,12 @@ class SymplecticEuler:
 
 
 class VelocityVerlet:
-    """Velocity (Stoermer-) Verlet, kick-drift-kick. Order 2.
+    """Velocity (Stoermer-) Verlet, kick-drift-kick. Order 2 for position-dependent forces,
+    order 1 as soon as any force depends on velocity (drag, spring damping).
 
     v_half = v + h/2 f(x, v)/m;  x' = x + h v_half;  v' = v_half + h/2 f(x', v_half)/m.
-    Second order for position-dependent forces; the second half-kick sees damping at the
-    half-step velocity, so the damping term is first order. When no force depends on
+    The second half-kick sees damping at the half-step velocity, not the end one, so the
+    damping term is first order (tests/integrators/test_orders.py fits both orders). When no force depends on
     velocity, the end-of-step force is reused as the next start-of-step force (one
     evaluation per substep, the same numbers); otherwise it is re-evaluated at (x, v).
     """

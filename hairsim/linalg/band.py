@@ -25,7 +25,10 @@ import numpy as np
 
 from .._jit import njit, pnjit, prange
 
-MAX_BAND = 8  # particles; wider couplings are left to the block diagonal
+MAX_BAND = 8  # particles; wider couplings are left to the block diagonal, unless
+DIRECT_BUDGET = 2e7  # n B^2 up to this: the whole band is kept and factored exactly (a 64 x 64
+# cloth, B = 66, is 1.8e7: about 0.3 s per factor on this machine's one core; Jacobi needs
+# thousands of iterations on the same Newton systems at h = 1/60 and does not converge)
 CHUNKS = 64  # independent row ranges factored and solved in parallel (fixed: results do not
 # depend on the thread count)
 
@@ -82,9 +85,10 @@ def _rcm(n, ptr, nbr):
 
 
 def band_ordering(n: int, pairs: np.ndarray):
-    """(perm new->old, iperm old->new, band width B <= MAX_BAND, complete, chunks) for
-    couplings ``pairs``; ``complete`` when the band holds every coupling (the factor is
-    exact); ``chunks`` (k+1,) row boundaries, in the new order, that no coupling crosses
+    """(perm new->old, iperm old->new, band width B, complete, chunks) for couplings
+    ``pairs``; B is the span of the couplings if it is at most MAX_BAND or n B^2 is within
+    DIRECT_BUDGET, else MAX_BAND; ``complete`` when the band holds every coupling (the
+    factor is exact); ``chunks`` (k+1,) row boundaries, in the new order, that no coupling crosses
     (whole connected pieces, e.g. strands), about n / CHUNKS rows each."""
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     pairs = pairs[pairs[:, 0] != pairs[:, 1]]
@@ -97,7 +101,8 @@ def band_ordering(n: int, pairs: np.ndarray):
     iperm = np.empty(n, np.int64)
     iperm[perm] = np.arange(n)
     span = int(np.abs(iperm[pairs[:, 0]] - iperm[pairs[:, 1]]).max()) if len(pairs) else 0
-    return perm, iperm, min(span, MAX_BAND), span <= MAX_BAND, _chunks(n, iperm[pairs])
+    complete = span <= MAX_BAND or n * span * span <= DIRECT_BUDGET
+    return perm, iperm, span if complete else MAX_BAND, complete, _chunks(n, iperm[pairs])
 
 
 def _chunks(n: int, new_pairs: np.ndarray) -> np.ndarray:

@@ -1,7 +1,10 @@
 """Preconditioned conjugate gradients on A = M + hd C + hk K, matrix-free over the element
 blocks, with the constraint filter of Baraff & Witkin 1998 (section 5.3): rows of nailed
 and scripted particles (inverse mass 0) are projected out of every residual and search
-direction, so the solution is 0 there.
+direction, so the solution is 0 there; a particle in contact has up to three orthonormal
+constrained directions (``count``, ``normal``: a collider's normal, two of them, or all
+three for a sticking particle), S_i = I - sum_k n_k n_k^T, and the solution has no
+component along them.
 
 The preconditioner is the block-banded Cholesky factor of ``linalg.band`` (exact for hair
 strands: one iteration) or Jacobi (A's diagonal).
@@ -74,6 +77,28 @@ def product(blocks, mass, with_mass, hk, hd, p, out, pl):
         apply(blocks, mass, with_mass, hk, hd, p, out)
 
 
+def no_filter(n: int):
+    """(count, normal) of a filter that constrains nothing."""
+    return np.zeros(n, np.int64), np.zeros((n, 3, 3))
+
+
+@njit
+def apply_filter(count, normal, z):
+    """z <- S z: remove the components along each particle's constrained directions."""
+    for i in range(z.shape[0]):
+        c = count[i]
+        if c == 0:
+            continue
+        if c >= 3:
+            z[i, 0] = z[i, 1] = z[i, 2] = 0.0
+            continue
+        for k in range(c):
+            a = z[i, 0] * normal[i, k, 0] + z[i, 1] * normal[i, k, 1] + z[i, 2] * normal[i, k, 2]
+            z[i, 0] -= a * normal[i, k, 0]
+            z[i, 1] -= a * normal[i, k, 1]
+            z[i, 2] -= a * normal[i, k, 2]
+
+
 @njit
 def _dot(a, b, free):
     s = 0.0
@@ -109,13 +134,22 @@ def _factor(blocks, mass, hk, hd, free, pl, diag):
 
 
 @njit
-def solve(blocks, mass, hk, hd, free, rhs, x, tol, max_iterations, pl, work):
-    """Solve A x = rhs to |r| <= tol |rhs| (at most ``max_iterations``), warm-started from x
-    unless the factor is exact. Returns (iterations, final relative residual)."""
+def solve(blocks, mass, hk, hd, free, rhs, x, tol, max_iterations, pl, work, count, normal):
+    """Solve S A S x = S rhs to |r| <= tol |S rhs| (at most ``max_iterations``), warm-started
+    from x unless the factor is exact; S is the filter (nailed rows and the constrained
+    directions ``count``, ``normal``; rhs is filtered in place). Returns (iterations, final
+    relative residual)."""
     r, z, p, ap, diag = work
     n = x.shape[0]
+    filtered = False
+    for i in range(n):
+        if count[i] > 0:
+            filtered = True
+            break
+    if filtered:
+        apply_filter(count, normal, rhs)
     banded = _factor(blocks, mass, hk, hd, free, pl, diag)
-    if banded and pl.exact:  # one iteration solves it from zero, and the first product is saved
+    if banded and pl.exact and not filtered:  # one iteration solves it from zero, and the first product is saved
         x[:] = 0.0
         for i in range(n):
             for c in range(3):
@@ -124,11 +158,17 @@ def solve(blocks, mass, hk, hd, free, rhs, x, tol, max_iterations, pl, work):
         for i in range(n):
             if not free[i]:
                 x[i, 0] = x[i, 1] = x[i, 2] = 0.0
+        if filtered:
+            apply_filter(count, normal, x)
         product(blocks, mass, True, hk, hd, x, ap, pl)
         for i in range(n):
             for c in range(3):
                 r[i, c] = (rhs[i, c] - ap[i, c]) if free[i] else 0.0
+        if filtered:
+            apply_filter(count, normal, r)
     _precondition(banded, pl, diag, free, r, z)
+    if filtered:
+        apply_filter(count, normal, z)
     for i in range(n):
         for c in range(3):
             p[i, c] = z[i, c]
@@ -147,7 +187,11 @@ def solve(blocks, mass, hk, hd, free, rhs, x, tol, max_iterations, pl, work):
                 for c in range(3):
                     x[i, c] += alpha * p[i, c]
                     r[i, c] -= alpha * ap[i, c]
+        if filtered:
+            apply_filter(count, normal, r)
         _precondition(banded, pl, diag, free, r, z)
+        if filtered:
+            apply_filter(count, normal, z)
         rz_new = _dot(r, z, free)
         beta = rz_new / rz
         rz = rz_new

@@ -92,4 +92,6 @@ def assemble(bodies, gravity=(0.0, 0.0, -9.81), drag: float = 0.0, extra_forces=
         forces.append(AltitudeSprings.concatenate(altitudes))
     if springs:
         forces.append(Springs.concatenate(springs))
-    return Assembly(System(state, forces, colliders), layout)
+    system = System(state, forces, colliders)
+    system.model.collision_skip = (layout.n_written, layout.n_state0)  # virtual particles pass through colliders
+    return Assembly(system, layout)

@@ -43,6 +43,9 @@ class Scene:
     def make_integrator(self):
         """A new instance of the scene's integrator, with its solver settings."""
         sim = self.spec["simulation"]
+        if self.integrator == "implicit_euler":
+            return get(self.integrator, tol=sim["newton_tolerance"], max_iterations=sim["cg_max_iterations"],
+                       preconditioner=sim["cg_preconditioner"], newton_iterations=sim["newton_max_iterations"])
         if self.integrator in IMPLICIT:
             return get(self.integrator, tol=sim["cg_tolerance"], max_iterations=sim["cg_max_iterations"],
                        preconditioner=sim["cg_preconditioner"])
@@ -82,7 +85,8 @@ def _colliders(path, spec):
     colliders = []
     for i, c in enumerate(spec["collider"]):
         where = f"{path}: [[collider]] #{i + 1}"
-        common = dict(restitution=c["restitution"], friction=c["friction"], eps=c["eps"])
+        common = dict(restitution=c["restitution"], friction=c["friction"], eps=c["eps"],
+                      bounce_threshold=c["bounce_threshold"])
         if c["kind"] == "plane":
             colliders.append(collide.Plane(tuple(c["point"]), tuple(c["normal"]), **common))
         elif c["kind"] == "sphere":

@@ -39,6 +39,10 @@ def non_negative(v):
     return None if v >= 0 else "must be >= 0"
 
 
+def fraction(v):
+    return None if 0 < v < 1 else "must be in (0, 1)"
+
+
 def _is_number(c) -> bool:
     return isinstance(c, NUMBER) and not isinstance(c, bool)
 
@@ -100,9 +104,14 @@ SIMULATION = {
     "dt": Key(NUMBER, 1e-4, "s", "the substep (upper bound: each frame is split into equal substeps <= dt)",
               positive),
     "integrator": Key(str, "symplectic_euler", "", "integrator name", choices=INTEGRATORS),
-    "cg_tolerance": Key(NUMBER, 1e-4, "", "implicit_euler and selle: relative CG residual", positive),
-    "cg_max_iterations": Key(int, 200, "", "implicit_euler and selle: CG iteration limit per solve", positive),
-    "cg_preconditioner": Key(str, "auto", "", "implicit_euler and selle: `band` (block-banded Cholesky, exact for "
+    "cg_tolerance": Key(NUMBER, 1e-4, "", "baraff_witkin and selle: relative CG residual (implicit_euler sets "
+                        "its CG tolerances from `newton_tolerance`)", positive),
+    "cg_max_iterations": Key(int, 200, "", "implicit solvers: CG iteration limit per solve", positive),
+    "newton_tolerance": Key(NUMBER, 1e-4, "", "implicit_euler: Newton residual |h f - M dv| relative to the "
+                            "step's impulse (at least its gravity impulse h g |m|)", fraction),
+    "newton_max_iterations": Key(int, 20, "", "implicit_euler: Newton iterations per step at most (a step that "
+                                 "does not converge counts in `capped_solves`)", positive),
+    "cg_preconditioner": Key(str, "auto", "", "implicit solvers: `band` (block-banded Cholesky, exact for "
                              "hair strands), `jacobi`, or `auto` (band where it holds every coupling, else jacobi)",
                              choices=("auto", "band", "jacobi")),
     "gravity": Key(list, [0.0, 0.0, -9.81], "m/s^2", "gravitational acceleration", vec3),
@@ -247,6 +256,8 @@ COLLIDER = {
     "restitution": Key(NUMBER, 0.0, "", "k_r: normal velocity kept (reversed) at impact", unit_interval),
     "friction": Key(NUMBER, 0.0, "", "Coulomb friction coefficient mu", non_negative),
     "eps": Key(NUMBER, 1e-4, "m", "contact thickness", positive),
+    "bounce_threshold": Key(NUMBER, 0.2, "m/s", "impacts slower than this are inelastic, so that bouncing "
+                            "particles come to rest (PhysX's default)", non_negative),
     "path": Key(dict, None, "", "sphere: keyframed centre { times = [...], centers = [[x,y,z], ...] }",
                 table=SPHERE_PATH),
 }

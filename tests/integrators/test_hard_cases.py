@@ -28,9 +28,9 @@ def test_stiff_spring_is_damped_by_exactly_the_backward_euler_factor():
         assert np.all(np.isfinite(system.state.x))
         energy.append(system.energy())
     ratio = np.sqrt(np.array(energy[1:]) / np.array(energy[:-1]))
-    # one Newton step on a linear spring is exact backward Euler: |amplification| = (1 + h^2 w^2)^-1/2
+    # backward Euler on a linear spring: |amplification| = (1 + h^2 w^2)^-1/2
     np.testing.assert_allclose(ratio[:4], (1 + H * H * w * w) ** -0.5, rtol=0.01)
-    assert np.all(np.diff(energy) <= 0)
+    assert np.all(np.diff(energy) <= 1e-15 * energy[0])  # down to rounding, 25 decades below the start
 
 
 def test_hanging_chain_with_heavy_tip_stretches_by_mass_below_g_over_ks():

@@ -7,11 +7,11 @@ from hairsim.integrators import INTEGRATORS
 from tests.analytic.systems import oscillator, oscillator_exact, run
 
 ORDERS = {"explicit_euler": 1, "midpoint": 2, "rk4": 4, "symplectic_euler": 1, "velocity_verlet": 2,
-          "implicit_euler": 1, "selle": 1}
-EXPLICIT = [name for name in ORDERS if name not in ("implicit_euler", "selle")]  # these also have a Python path
+          "implicit_euler": 1, "baraff_witkin": 1, "selle": 1}
+EXPLICIT = [name for name in ORDERS if name not in ("implicit_euler", "baraff_witkin", "selle")]  # these also have a Python path
 # Coarsest dt of each sweep, chosen inside the asymptotic regime (w = 10 rad/s).
 SWEEP_START = {"explicit_euler": 1e-3, "midpoint": 2e-3, "rk4": 2e-2, "symplectic_euler": 2e-3,
-               "velocity_verlet": 4e-3, "implicit_euler": 1e-3, "selle": 1e-3}
+               "velocity_verlet": 4e-3, "implicit_euler": 1e-3, "baraff_witkin": 1e-3, "selle": 1e-3}
 
 
 def test_every_integrator_is_tested():
@@ -170,3 +170,18 @@ def test_parallel_two_pass_kernels_match_serial_scatter(name):
         finals.append(state.y.copy())
     assert np.abs(finals[0][:n * n, 2]).max() > 1e-4  # it moved
     np.testing.assert_allclose(finals[1], finals[0], rtol=0, atol=1e-12)
+
+
+def test_velocity_verlet_is_first_order_once_a_force_depends_on_velocity():
+    """What its docstring and the README say: a damped oscillator fits order 1, not 2."""
+    ks, m, kd, a = 100.0, 1.0, 2.0, 0.1
+    w0 = np.sqrt(ks / m)
+    zeta = kd / (2 * m * w0)
+    wd = w0 * np.sqrt(1 - zeta**2)
+    t_end = 2.0
+    exact = 1.0 + a * np.exp(-zeta * w0 * t_end) * (np.cos(wd * t_end) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t_end))
+    dts = 4e-3 / np.array([1.0, 2.0, 4.0, 8.0])
+    errors = [abs(run(oscillator(ks=ks, m=m, kd=kd), "velocity_verlet", t_end=t_end, dt=dt).state.x[1, 0] - exact)
+              for dt in dts]
+    slope = np.polyfit(np.log(dts), np.log(errors), 1)[0]
+    assert slope == pytest.approx(1.0, abs=0.3)

@@ -115,3 +115,27 @@ def test_hanging_hair_at_one_sixtieth_stays_bounded_at_any_stiffness():
             assert s.kinetic_energy() + G * np.sum(s.state.mass * s.state.x[:, 2]) <= swing0 + 1e-9
             assert s.stats[0] <= 4  # the band factor is exact for a strand
         assert np.abs(body.springs["stretch"].strain(s.state.x)).max() < 1e-3
+
+
+@pytest.mark.parametrize("integrator", [
+    pytest.param("selle", marks=pytest.mark.xfail(strict=True, reason="issue 15 open: the frozen spring directions "
+                                                  "rotate too far per step; measured 0 -> 5.9e-4 J, 450x the drop")),
+    "implicit_euler"])
+def test_human_hair_swing_at_one_sixtieth_never_gains_energy(integrator):
+    """Issue 15: a strand of the human_hair preset, clamped at its root and released
+    horizontally, at h = 1/60 (one step per frame): E(t) <= E(0) every frame."""
+    from hairsim.scene.assemble import assemble
+    from hairsim.mesh import build_hair, validate
+    from hairsim.mesh.generators import straight_strands
+    from hairsim.mesh.material import preset
+
+    body = build_hair(validate(straight_strands([[0, 0, 0]], direction=(1, 0, 0), length=0.2, segments=20)),
+                      **preset("human_hair", "hair"))
+    s = assemble([body], gravity=(0, 0, -G)).system
+    e0 = s.energy()
+    solver = get(integrator)
+    for frame in range(1, 121):
+        s.advance(H, H, solver)
+        check(s, frame, H, None)
+        assert s.energy() <= e0 + 1e-12 * abs(e0)
+    assert s.state.x[: body.n_written, 2].min() < -0.1  # it swung down

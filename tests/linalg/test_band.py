@@ -5,7 +5,7 @@ import pytest
 
 from hairsim.scene.assemble import assemble
 from hairsim.integrators import ImplicitEuler, Selle
-from hairsim.linalg.band import MAX_BAND, band_ordering
+from hairsim.linalg.band import DIRECT_BUDGET, MAX_BAND, band_ordering
 from hairsim.mesh import build_cloth, build_hair, validate
 from hairsim.mesh.generators import cloth_grid, helix_strands, straight_strands
 
@@ -42,7 +42,12 @@ def test_hair_with_virtual_particles_fits_in_the_band_and_cloth_does_not():
     for lo, hi in zip(chunks[:-1], chunks[1:]):  # no coupling crosses a chunk boundary
         inside = (new >= lo) & (new < hi)
         assert np.all(inside[:, 0] == inside[:, 1])
-    cloth = assemble([build_cloth(validate(cloth_grid(16, 16, 1.0, 1.0)))])
+    small = assemble([build_cloth(validate(cloth_grid(16, 16, 1.0, 1.0)))])
+    _, _, band, complete, _ = band_ordering(small.system.state.n, _pairs(small))
+    assert complete and band > MAX_BAND  # within the direct budget: the whole band, an exact factor
+    n = small.system.state.n
+    assert n * band**2 <= DIRECT_BUDGET
+    cloth = assemble([build_cloth(validate(cloth_grid(128, 128, 1.0, 1.0)))])
     _, _, band, complete, _ = band_ordering(cloth.system.state.n, _pairs(cloth))
     assert not complete and band == MAX_BAND
 
@@ -61,7 +66,8 @@ def test_band_factor_is_the_exact_inverse_on_hair(cls):
     integ = cls(1e-12, 500, "band")
     for _ in range(10):
         asm.system.advance(H, H, integ)
-        assert asm.system.stats[0] <= (2 if cls is ImplicitEuler else 4)
+        cg, newton = asm.system.stats[0], asm.system.stats[3]
+        assert cg <= (2 * newton if cls is ImplicitEuler else 4)  # one CG iteration per solve (two at rounding)
     ref = _hair(stiff=100.0)
     jac = cls(1e-12, 5000, "jacobi")
     for _ in range(10):
@@ -70,9 +76,9 @@ def test_band_factor_is_the_exact_inverse_on_hair(cls):
     np.testing.assert_allclose(asm.system.state.x, ref.system.state.x, rtol=0, atol=1e-9)
 
 
-def test_partial_band_on_cloth_is_still_a_valid_preconditioner():
-    """Forced onto cloth, the band drops the far couplings but stays SPD: CG reaches the
-    same solution as with Jacobi."""
+def test_band_and_jacobi_reach_the_same_cloth_solution():
+    """On a small cloth the band is the whole matrix (within the direct budget): CG with
+    it reaches the same solution as with Jacobi."""
     finals = []
     for pre in ("band", "jacobi"):
         body = build_cloth(validate(cloth_grid(12, 12, 1.0, 1.0)), density=0.15, stretch_stiffness=2000.0)
@@ -85,16 +91,15 @@ def test_partial_band_on_cloth_is_still_a_valid_preconditioner():
     np.testing.assert_allclose(finals[0], finals[1], rtol=0, atol=1e-9)
 
 
-def test_auto_picks_the_band_for_hair_and_jacobi_for_cloth():
+def test_auto_picks_the_band_where_it_is_exact_and_jacobi_beyond_the_budget():
     integ = ImplicitEuler()
     asm = _hair()
     asm.system.advance(H, H, integ)
-    assert asm.system.last_params.plan.use_band
-    body = build_cloth(validate(cloth_grid(8, 8, 1.0, 1.0)))
-    cloth = assemble([body])
-    integ = ImplicitEuler()
-    cloth.system.advance(H, H, integ)
-    assert not cloth.system.last_params.plan.use_band
+    assert asm.system.last_params.plan.use_band and asm.system.last_params.plan.exact
+    for n, band in ((32, True), (128, False)):
+        cloth = assemble([build_cloth(validate(cloth_grid(n, n, 1.0, 1.0)))]).system
+        plan = integ.pack(cloth.packed, cloth.state.n).plan
+        assert plan.use_band == band and plan.exact == band
 
 
 def test_unknown_preconditioner_is_refused():
