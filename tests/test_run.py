@@ -200,3 +200,16 @@ def test_set_overrides_a_scene_key_and_is_recorded(tmp_path):
     assert json.loads((plain / "summary.json").read_text())["scene_sha256"] != summary["scene_sha256"]
     bad = hairsim("run", ROOT / "scenes" / "hanging_chain.toml", "--out", tmp_path / "b", "--set", "simulation.dt")
     assert bad.returncode == 2 and "PATH=VALUE" in bad.stderr
+
+
+def test_implicit_run_reports_solver_convergence_per_frame(tmp_path):
+    from hairsim.runner import RunOptions, run
+
+    text = CHAIN.format(frames=3, dt=1 / 60).replace('"symplectic_euler"', '"implicit_euler"')
+    result = run(scene_file(tmp_path, text), RunOptions(tmp_path / "out", render=False))
+    assert result.status == "completed"
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    for entry in summary["frames"][1:]:
+        assert entry["solver_iterations"] >= entry["newton_iterations"] >= 1
+        assert entry["capped_solves"] == 0 and 0 <= entry["solver_residual"] <= 1e-4
+    assert summary["frames"][0]["capped_solves"] is None  # frame 0 is the initial state
