@@ -7,12 +7,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench import implicit_cost, scaling, scenes, sweep, throughput, work_precision  # noqa: E402
+from bench import implicit_cost, large_steps, scaling, scenes, sweep, throughput, work_precision  # noqa: E402
 
 
 def main():
     throughput.main([])
     implicit_cost.main([])
+    large_steps.main([])
     scaling.main([])
     sweep.main([])
     scenes.main([])

@@ -139,3 +139,27 @@ def test_human_hair_swing_at_one_sixtieth_never_gains_energy(integrator):
         check(s, frame, H, None)
         assert s.energy() <= e0 + 1e-12 * abs(e0)
     assert s.state.x[: body.n_written, 2].min() < -0.1  # it swung down
+
+
+def test_free_strand_dropped_on_a_floor_stays_finite_and_unstretched():
+    """Issue 15: a human hair strand hitting a floor under selle at 1/240 reached a strain
+    of 8e82; now contact is a constraint of the solve (measured: 0.17 % at most)."""
+    from hairsim.collide import Plane
+    from hairsim.scene.assemble import assemble
+    from hairsim.mesh import build_hair, validate
+    from hairsim.mesh.generators import helix_strands
+    from hairsim.mesh.material import preset
+
+    top = helix_strands([[0, 0, 0.3]], direction=(1, 0, -1), length=0.2, segments=20, radius=0.01)
+    body = build_hair(validate(top), nail_roots=False, clamp_root=False, **preset("human_hair", "hair"))
+    s = assemble([body], gravity=(0, 0, -G), colliders=[Plane(friction=0.3)]).system
+    e0, worst = s.energy(), 0.0
+    solver = get("selle")
+    for frame in range(1, 61):
+        s.advance(1 / 30, 1 / 240, solver)
+        check(s, frame, 1 / 240, None)
+        worst = max(worst, np.abs(body.springs["stretch"].strain(s.state.x)).max())
+    assert worst < 0.05
+    assert s.state.x[: body.n_written, 2].min() > -1e-9  # on the floor, not through it
+    assert s.state.x[: body.n_written, 2].max() < 0.1  # and lying on it (dropped from 0.3 m)
+    assert s.energy() < 0.1 * e0
