@@ -23,5 +23,5 @@ def get(name: str, **options):
     return cls(**options)
 
 
-__all__ = ["INTEGRATORS", "IMPLICIT", "get", "run_frame", "ImplicitEuler", "BaraffWitkin", "Selle", "ExplicitEuler", "Midpoint",
-           "RK4", "SymplecticEuler", "VelocityVerlet"]
+__all__ = ["INTEGRATORS", "IMPLICIT", "get", "run_frame", "ImplicitEuler", "BaraffWitkin", "Selle", "ExplicitEuler",
+           "Midpoint", "RK4", "SymplecticEuler", "VelocityVerlet"]

@@ -129,15 +129,6 @@ def _linear(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t,
 
 
 @njit
-def _dot(a, b, free):
-    s = 0.0
-    for i in range(a.shape[0]):
-        if free[i]:
-            s += a[i, 0] * b[i, 0] + a[i, 1] * b[i, 1] + a[i, 2] * b[i, 2]
-    return s
-
-
-@njit
 def _move(x, v, x0, v0, dv, free, h):
     for i in range(x.shape[0]):
         if free[i]:
@@ -165,7 +156,7 @@ def _newton(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t,
         else:
             g[i, 0] = g[i, 1] = g[i, 2] = 0.0
     pcg.apply_filter(work.count, work.normal, g)
-    ref = h * max(G_SCALE * np.sqrt(m2), np.sqrt(_dot(g, g, free)))
+    ref = h * max(G_SCALE * np.sqrt(m2), np.sqrt(pcg.dot(g, g, free)))
     if flags.has_colliders:
         pcg.apply_filter(work.count, work.normal, dv)
         dv += work.target
@@ -177,7 +168,7 @@ def _newton(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t,
             for c in range(3):
                 g[i, c] = (h * work.f[i, c] - m[i] * dv[i, c]) if free[i] else 0.0
         pcg.apply_filter(work.count, work.normal, g)
-        gn = np.sqrt(_dot(g, g, free))
+        gn = np.sqrt(pcg.dot(g, g, free))
         residual = gn / ref
         converged = gn <= max(integ.tol * ref, floor)
         if converged or it == budget:
@@ -227,11 +218,11 @@ def _line_search(forces, blocks, work, x, m, t1, h, free, plan):
     delta, dv, f, fpos = work.delta, work.dv, work.f, work.fpos
     fpos[:] = 0.0
     each_accumulate(forces, x, work.zero, m, t1, fpos)
-    slope = -_dot(work.rhs, delta, free)  # dPsi/dalpha at 0 (< 0)
+    slope = -pcg.dot(work.rhs, delta, free)  # dPsi/dalpha at 0 (< 0)
     if slope >= 0.0:
         return 0.0
     pcg.product(blocks, m, False, 0.0, 1.0, delta, work.ap, plan)
-    dcd = _dot(delta, work.ap, free)
+    dcd = pcg.dot(delta, work.ap, free)
     dmd, dvmd, fnp = 0.0, 0.0, 0.0
     for i in range(x.shape[0]):
         if free[i]:

@@ -100,7 +100,8 @@ def apply_filter(count, normal, z):
 
 
 @njit
-def _dot(a, b, free):
+def dot(a, b, free):
+    """sum over the free rows of a . b (n, 3)."""
     s = 0.0
     for i in range(a.shape[0]):
         if free[i]:
@@ -172,13 +173,13 @@ def solve(blocks, mass, hk, hd, free, rhs, x, tol, max_iterations, pl, work, cou
     for i in range(n):
         for c in range(3):
             p[i, c] = z[i, c]
-    bnorm2 = _dot(rhs, rhs, free)
-    rz = _dot(r, z, free)
-    rr = _dot(r, r, free)
+    bnorm2 = dot(rhs, rhs, free)
+    rz = dot(r, z, free)
+    rr = dot(r, r, free)
     it = 0
     while it < max_iterations and rr > tol * tol * bnorm2:
         product(blocks, mass, True, hk, hd, p, ap, pl)
-        pap = _dot(p, ap, free)
+        pap = dot(p, ap, free)
         if pap <= 0.0:
             break
         alpha = rz / pap
@@ -192,12 +193,12 @@ def solve(blocks, mass, hk, hd, free, rhs, x, tol, max_iterations, pl, work, cou
         _precondition(banded, pl, diag, free, r, z)
         if filtered:
             apply_filter(count, normal, z)
-        rz_new = _dot(r, z, free)
+        rz_new = dot(r, z, free)
         beta = rz_new / rz
         rz = rz_new
         for i in range(n):
             for c in range(3):
                 p[i, c] = (z[i, c] + beta * p[i, c]) if free[i] else 0.0
-        rr = _dot(r, r, free)
+        rr = dot(r, r, free)
         it += 1
     return it, np.sqrt(rr / bnorm2) if bnorm2 > 0.0 else 0.0
