@@ -40,7 +40,7 @@ def test_throughput_benchmark_runs_quickly(capsys):
 def test_implicit_cost_benchmark_runs_at_small_size(capsys):
     from bench import implicit_cost
 
-    implicit_cost.main(["--strands", "4", "--no-write"])
+    implicit_cost.main(["--strands", "4", "--frames", "2", "--no-write"])
     assert "CG iterations" in capsys.readouterr().out
 
 
