@@ -118,8 +118,8 @@ def test_hanging_hair_at_one_sixtieth_stays_bounded_at_any_stiffness():
 
 
 @pytest.mark.parametrize("integrator", [
-    pytest.param("selle", marks=pytest.mark.xfail(strict=True, reason="issue 15 open: the frozen spring directions "
-                                                  "rotate too far per step; measured 0 -> 5.9e-4 J, 450x the drop")),
+    pytest.param("selle", marks=pytest.mark.xfail(strict=True, reason="issue 15 open: measured 0 -> 5.9e-4 J, 450x "
+                                                  "the drop; likely the twist altitude springs' frozen gradients")),
     "implicit_euler"])
 def test_human_hair_swing_at_one_sixtieth_never_gains_energy(integrator):
     """Issue 15: a strand of the human_hair preset, clamped at its root and released
