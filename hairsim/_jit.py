@@ -18,23 +18,61 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 from pathlib import Path
 
 import numba
+import numpy as np
+
+
+_RELATIVE = re.compile(r"^\s*from\s+(\.+)([\w.]*)\s+import\s+(.+)$", re.M)
+
+
+def _local_imports(source: Path, package: Path) -> set[Path]:
+    """The package's own files that ``source`` imports (relative imports only: the
+    package never imports itself by absolute name)."""
+    found = set()
+    for dots, module, names in _RELATIVE.findall(source.read_text()):
+        base = source.parent
+        for _ in range(len(dots) - 1):
+            base = base.parent
+        target = base.joinpath(*module.split(".")) if module else base
+        candidates = [target.with_suffix(".py"), target / "__init__.py"]
+        if not module:  # ``from . import a, b``: each name may be a module
+            candidates += [base / f"{name.split()[0].strip('(),')}.py" for name in names.split(",")]
+        found.update(c for c in candidates if c.is_file() and package in c.parents)
+    return found
+
+
+def kernel_sources(package: Path) -> list[Path]:
+    """The files whose change can change compiled machine code: every module that
+    defines kernels (imports this one) and everything those import from the package.
+    The CLI, the runner, the scene reader and the renderer are not among them, so
+    editing them keeps the kernel cache."""
+    pending = [f for f in package.rglob("*.py") if "_jit import" in f.read_text()]
+    pending.append(package / "_jit.py")
+    closure: set[Path] = set()
+    while pending:
+        source = pending.pop()
+        if source not in closure:
+            closure.add(source)
+            pending.extend(_local_imports(source, package))
+    return sorted(closure)
 
 
 def _cache_dir() -> str:
-    """Where compiled kernels are cached: one folder per version of hairsim's sources.
+    """Where compiled kernels are cached: one folder per version of the kernel sources.
 
     numba invalidates a cached function only when its own file changes, not when a
     kernel it inlines from another file does; after an upgrade or an edit that could
-    load stale machine code. Keying the folder by a hash of every source file of the
-    package makes any change start a clean cache. ``HAIRSIM_CACHE_DIR`` (or else
-    ``NUMBA_CACHE_DIR``, or else ``$XDG_CACHE_HOME/hairsim``) chooses the base folder.
+    load stale machine code. Keying the folder by a hash of every kernel source
+    (:func:`kernel_sources`) and of the numba and numpy versions makes any such change
+    start a clean cache. ``HAIRSIM_CACHE_DIR`` (or else ``NUMBA_CACHE_DIR``, or else
+    ``$XDG_CACHE_HOME/hairsim``) chooses the base folder.
     """
     package = Path(__file__).resolve().parent
-    digest = hashlib.sha256()
-    for source in sorted(package.rglob("*.py")):
+    digest = hashlib.sha256(f"numba {numba.__version__} numpy {np.__version__}".encode())
+    for source in kernel_sources(package):
         digest.update(source.relative_to(package).as_posix().encode())
         digest.update(source.read_bytes())
     base = (os.environ.get("HAIRSIM_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR")
