@@ -1,6 +1,13 @@
 """Blow-up detection: after each frame the state must be finite, with bounded speeds
 and strains, and no jump against the previous frame that no external work explains;
-otherwise SimulationDiverged says where, when, and what to try."""
+otherwise SimulationDiverged says where, when, and what to try.
+
+Strains are per spring role (``hairsim.mesh.roles``): ``max_strain`` is the stretch of
+the mesh's edges, what a frame's ``max_strain`` reports; ``strains`` gives every role's.
+A cloth's shear diagonals and a hair's frame springs change length when the cloth
+shears or folds and the strand bends, with no stretch (a fold across a cell shortens its
+crossing diagonal by up to 100%), so they are reported under their own names.
+"""
 
 from __future__ import annotations
 
@@ -8,9 +15,10 @@ import numpy as np
 
 from .errors import SimulationDiverged
 from .forces import Springs
+from .mesh.roles import STRETCH, roles_of
 
 MAX_SPEED = 1e3  # m/s: far beyond anything these scenes do on purpose
-MAX_STRAIN = 10.0  # springs stretched to 11 times their rest length
+MAX_STRAIN = 10.0  # a spring (of any role) stretched to 11 times its rest length
 #: Against the previous frame: a strain above JUMP_STRAIN that also grew JUMP_FACTOR-fold,
 #: or a kinetic energy JUMP_KINETIC times the last plus what falling freely for
 #: FREE_FALL_FRAMES frames from rest gives every particle (a release, a gust, a scripted
@@ -18,14 +26,28 @@ MAX_STRAIN = 10.0  # springs stretched to 11 times their rest length
 JUMP_STRAIN, JUMP_FACTOR, JUMP_KINETIC, FREE_FALL_FRAMES = 1.0, 5.0, 100.0, 10.0
 
 
-def max_strain(system) -> float:
-    worst = 0.0
+def strains(system) -> dict:
+    """The largest |(|dx| - r) / r| [-] (stretch or compression) of each role's springs
+    over the Springs forces of ``system``: {role: value} for the roles present, e.g.
+    {"stretch": 0.012, "shear": 0.4}; inf for a role with a non-finite strain."""
+    worst = {}
+    x = system.state.x
     for force in system.forces:
-        if isinstance(force, Springs) and force.m:
-            s = force.strain(system.state.x)
-            if s.size:
-                worst = max(worst, float(np.nanmax(np.abs(s))) if np.all(np.isfinite(s)) else np.inf)
+        if not (isinstance(force, Springs) and force.m):
+            continue
+        strain = np.abs(force.strain(x))
+        roles = roles_of(force)
+        for role in np.unique(roles):
+            s = strain[roles == role]
+            value = float(s.max()) if np.all(np.isfinite(s)) else np.inf
+            worst[str(role)] = max(worst.get(str(role), 0.0), value)
     return worst
+
+
+def max_strain(system) -> float:
+    """The largest |(|dx| - r) / r| [-] of the stretch springs (the mesh's edges): how far
+    the material is stretched (or compressed); 0 without stretch springs."""
+    return strains(system).get(STRETCH, 0.0)
 
 
 def _jump(system, previous, strain, frame_dt):
@@ -48,19 +70,24 @@ def check(system, frame: int, dt: float, stable: float | None, strain: float | N
           frame_dt: float = 0.0) -> None:
     """Raise SimulationDiverged if the state is not finite or not bounded, or if it jumped
     against ``previous`` (the last frame's summary entry: kinetic, max_strain) over a frame
-    of ``frame_dt``. ``stable`` is the stable-step estimate (from the initial state) quoted
-    in the diagnosis."""
+    of ``frame_dt``. ``strain`` is the frame's ``max_strain`` (the stretch springs'; computed
+    when None), which the jump check compares; the strain bound holds for springs of every
+    role (any spring at 11 times its rest length has blown up). ``stable`` is the
+    stable-step estimate (from the initial state) quoted in the diagnosis."""
     s = system.state
     finite = np.isfinite(s.x).all(axis=1) & np.isfinite(s.v).all(axis=1)
     speed = np.where(finite, np.linalg.norm(np.where(finite[:, None], s.v, 0.0), axis=1), np.inf)
-    strain = max_strain(system) if strain is None else strain
+    per_role = strains(system)
+    strain = per_role.get(STRETCH, 0.0) if strain is None else strain
+    role, worst_strain = max(per_role.items(), key=lambda item: item[1], default=(STRETCH, 0.0))
     reason = None
     if not finite.all():
         reason = "non-finite positions or velocities"
     elif speed.max() > MAX_SPEED:
         reason = f"speed {speed.max():.3g} m/s above {MAX_SPEED:g} m/s"
-    elif strain > MAX_STRAIN:
-        reason = f"spring strain {strain:.3g} above {MAX_STRAIN:g}"
+    elif max(strain, worst_strain) > MAX_STRAIN:
+        what, value = ("spring", strain) if strain >= worst_strain else (f"{role} spring", worst_strain)
+        reason = f"{what} strain {value:.3g} above {MAX_STRAIN:g}"
     else:
         reason = _jump(system, previous, strain, frame_dt)
     if reason is None:

@@ -40,6 +40,7 @@ from ..forces import AltitudeSprings, Springs
 from ..forces.altitude import EDGE_EDGE
 from .mass import lump, triangle_areas
 from .material import merge
+from .roles import cloth_roles, tag
 from .topology import Topology
 
 DEFAULTS = dict(stretch_stiffness=2000.0, shear_stiffness=None, poisson=None, bending_stiffness=1e-5,
@@ -200,7 +201,8 @@ def build_cloth(top: Topology, name: str = "cloth", density: float | None = 0.15
     pairs = np.array(list(merged), dtype=np.int64).reshape(-1, 2)
     ks = np.array(list(merged.values()))
     beta = p["damping"]
-    springs = {"stretch": Springs.from_positions(x, pairs, ks, beta * ks)}
+    springs = {"stretch": tag(Springs.from_positions(x, pairs, ks, beta * ks),
+                              cloth_roles(pairs, cells, rest))}  # sides stretch, diagonals shear
     altitude = None
     if alt:
         a = np.array(alt)

@@ -44,6 +44,7 @@ from ..errors import MeshError
 from ..forces import AltitudeSprings, Springs
 from ..forces.altitude import EDGE_EDGE, POINT_FACE
 from .material import PRESETS, merge, rod_moduli
+from .roles import FRAME, tag
 from .topology import Topology
 
 ROOTS = ("lowest", "highest", "top", "bottom")
@@ -224,7 +225,7 @@ def build_hair(top: Topology, name: str = "hair", density: float | None = None, 
     if mass is not None:
         masses[material] *= float(mass) / masses[material].sum()
     beta = p["damping"]
-    springs = {"stretch": _springs(x, net.stretch, beta), "frame": _springs(x, net.frame, beta)}
+    springs = {"stretch": _springs(x, net.stretch, beta), "frame": tag(_springs(x, net.frame, beta), FRAME)}
     altitude = None
     if net.alt:
         idx = np.asarray([a[0] for a in net.alt], dtype=np.int64)

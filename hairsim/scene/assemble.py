@@ -8,6 +8,7 @@ import numpy as np
 
 from ..forces import AirDrag, AltitudeSprings, Drag, Gravity, Springs
 from ..forces.fields import PARAMS_WIDTH
+from ..mesh.roles import roles_of, tag
 from ..state import State
 from ..system import System
 from .layout import Layout
@@ -75,7 +76,7 @@ def assemble(bodies, gravity=(0.0, 0.0, -9.81), drag: float = 0.0, extra_forces=
         x[g], mass[g] = body.x, body.mass
         if body.v0 is not None:
             v[g] = body.v0
-        springs += [Springs(g[s.idx], s.rest, s.ks, s.kd) for s in body.springs.values() if s.m]
+        springs += [tag(Springs(g[s.idx], s.rest, s.ks, s.kd), roles_of(s)) for s in body.springs.values() if s.m]
         if body.altitude is not None and body.altitude.m:
             a = body.altitude
             altitudes.append(AltitudeSprings(g[a.idx], a.kind, a.rest, a.ks, a.kd))
@@ -91,7 +92,7 @@ def assemble(bodies, gravity=(0.0, 0.0, -9.81), drag: float = 0.0, extra_forces=
     if altitudes:
         forces.append(AltitudeSprings.concatenate(altitudes))
     if springs:
-        forces.append(Springs.concatenate(springs))
+        forces.append(tag(Springs.concatenate(springs), np.concatenate([roles_of(s) for s in springs])))
     system = System(state, forces, colliders)
     system.model.collision_skip = (layout.n_written, layout.n_state0)  # virtual particles pass through colliders
     return Assembly(system, layout)
