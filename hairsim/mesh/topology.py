@@ -23,7 +23,7 @@ class Topology:
         Tetrahedra (volumes), positively oriented.
     extra_points : ndarray (e, 3) float64
         Points added by conversions (hexahedron centres), numbered n .. n+e-1 in the
-        cells; they are simulated but never written out.
+        cells; a volume simulates and writes them after the points.
     source : str
         The file it came from ("" for generated topology).
     notes : list of str

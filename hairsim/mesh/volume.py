@@ -20,6 +20,11 @@ mend (not built yet).
 
 Every spring is damped in proportion, kd = damping x ks (``damping`` [s]). Masses:
 density [kg/m^3] x volume, a quarter to each vertex.
+
+Every particle is written, the points a hexahedral mesh's conversion adds (one centre
+per hexahedron, ``Topology.extra_points``) too: after the mesh's own points, in the order
+of the hexahedra. Each of its 12 tetrahedra has the centre for a corner, so only with the
+centres written does the output hold the volume's cells.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from ..forces import AltitudeSprings, Springs
 from ..forces.altitude import tetrahedron_terms
 from .mass import lump, tetra_volumes
 from .material import merge
+from .roles import STRETCH, tag
 from .topology import Topology
 
 DEFAULTS = dict(youngs_modulus=2e5, poisson=0.25, damping=2e-3, inversion_guard=0.01)
@@ -87,17 +93,15 @@ def build_volume(top: Topology, name: str = "volume", density: float | None = 10
     if unused.any():
         masses[unused] = masses[~unused].mean()
     beta = p["damping"]
-    springs = {"stretch": Springs(edges, rest, ks, beta * ks)}
+    springs = {"stretch": tag(Springs(edges, rest, ks, beta * ks), STRETCH)}
     altitude = None
     if p["inversion_guard"] > 0:
         idx, kind = tetrahedron_terms(tets)
         edge_len = np.mean([np.linalg.norm(x[tets[:, a]] - x[tets[:, b]], axis=1) for a, b in EDGES], axis=0)
         ka = np.repeat(p["inversion_guard"] * mu * edge_len, 7)
         altitude = AltitudeSprings.from_positions(x, idx, kind, ka, beta * ka)
-    n_written = len(top.points)
-    written_tets = tets[np.all(tets < n_written, axis=1)]
     notes = list(top.notes) + ([f"{int(unused.sum())} points on no tetrahedron are nailed in place"] if unused.any() else [])
     if p["poisson"] != 0.25:
         notes.append(f"poisson {p['poisson']:g} asked; a spring network realises 0.25 (docs/materials.md)")
-    return Body(name, "volume", x.copy(), masses, n_written, springs, altitude, np.flatnonzero(unused),
-                {"tetra": written_tets}, notes=notes)
+    return Body(name, "volume", x.copy(), masses, len(x), springs, altitude, np.flatnonzero(unused),
+                {"tetra": tets.copy()}, notes=notes)
