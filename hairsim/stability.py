@@ -85,20 +85,27 @@ def amplification(name: str, h: float, lam: float, gamma: float) -> np.ndarray:
 
 
 def critical_dt(name: str, lam: float, gamma: float) -> float:
-    """Largest h with spectral radius <= 1 (+1e-14 for rounding); inf if every h is stable."""
-    if lam <= 0 and gamma <= 0:
+    """Largest h with spectral radius <= 1 (+1e-14 for rounding); inf if every h is stable.
+
+    A zero stiffness (lam) or damping rate (gamma) bounds nothing: the search runs on the
+    shorter of the nonzero time scales 1/sqrt(lam) and 1/gamma, so a mode with a vanishing
+    stiffness is bounded by its damping (about 2/gamma), and one with neither by nothing
+    (inf). 0.0 when even 1e-3 of that scale is unstable: explicit Euler and midpoint on an
+    undamped spring, or on one so lightly damped that explicit Euler's bound gamma/lam is
+    below it (gamma < 1e-3 sqrt(lam))."""
+    lam, gamma = max(float(lam), 0.0), max(float(gamma), 0.0)
+    if lam == 0 and gamma == 0:
         return np.inf
 
     def stable(h):
         return np.max(np.abs(np.linalg.eigvals(amplification(name, h, lam, gamma)))) <= 1.0 + 1e-14
 
-    scale = 1.0 / np.sqrt(max(lam, 1e-300)) if lam > 0 else 1.0 / gamma
-    lo, hi = 0.0, 8.0 * scale
+    scale = min(1.0 / np.sqrt(lam) if lam > 0 else np.inf, 1.0 / gamma if gamma > 0 else np.inf)
+    lo, hi = 1e-3 * scale, 8.0 * scale
     if stable(hi):
         return np.inf
-    if not stable(1e-3 * scale):
+    if not stable(lo):
         return 0.0  # unstable at any step for this mode (explicit Euler, midpoint undamped)
-    lo = 1e-3 * scale
     for _ in range(80):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)
@@ -108,8 +115,8 @@ def critical_dt(name: str, lam: float, gamma: float) -> float:
 def estimate_dt(system, integrator: str, safety: float = 0.9) -> float:
     """Largest stable substep [s] for an explicit ``integrator`` on ``system`` at its
     current state, times ``safety``. 0.0 where the integrator has no stable step for the
-    stiffest mode (explicit Euler and midpoint on an undamped spring); inf with no
-    stiffness, and for the implicit integrators."""
+    stiffest mode (explicit Euler and midpoint on an undamped spring); inf when nothing
+    bounds the step (no stiffness and no damping), and for the implicit integrators."""
     name = integrator if isinstance(integrator, str) else integrator.name
     if not INTEGRATORS[name].explicit:
         return np.inf  # unconditionally stable for the linearised system
