@@ -9,8 +9,9 @@ Every run is an ordinary ``hairsim run`` of the scene with the run's values set
 one single-threaded worker process per core (NUMBA_NUM_THREADS=1 in each), or any
 running scheduler. Each run writes ``DIR/runs/<id>/`` with the layout of ``hairsim run``,
 atomically: into a private temporary folder that replaces the run's folder in one rename
-(with ``gather``, the worker returns the files and the client writes them). The sweep
-table goes to ``DIR/sweep.json`` and ``DIR/sweep.csv``.
+(with ``gather``, the worker returns the files and the client writes them, only inside
+the run's folder: ``hairsim.gather``). The sweep table goes to ``DIR/sweep.json`` and
+``DIR/sweep.csv``. The local cluster listens on 127.0.0.1 only.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ import numpy as np
 
 from . import output
 from .errors import SceneError
+from .gather import replace_dir, write_gathered
 from .scene.overrides import check_path, coerce, parse_value
 
 RANGE_KINDS = ("lin", "log")
@@ -164,33 +166,12 @@ def execute(scene: str, values: dict, target: str, gather: bool, render: bool | 
     result["wall_s"] = time.perf_counter() - t0
     if gather:
         if tmp.exists():
-            result["files"] = {str(p.relative_to(tmp)): p.read_bytes() for p in sorted(tmp.rglob("*")) if p.is_file()}
+            result["files"] = {p.relative_to(tmp).as_posix(): p.read_bytes() for p in sorted(tmp.rglob("*"))
+                               if p.is_file()}
         shutil.rmtree(parent, ignore_errors=True)
     elif tmp.exists():
-        _replace_dir(tmp, Path(target))
+        replace_dir(tmp, Path(target))
     return result
-
-
-def _replace_dir(src: Path, dst: Path) -> None:
-    """Put folder ``src`` at ``dst`` in one rename; an older ``dst`` is moved aside first
-    and deleted after, so a reader sees either the old run or the new one, never a mix."""
-    old = None
-    if dst.exists():
-        old = dst.with_name(f".old-{dst.name}-{uuid.uuid4().hex[:8]}")
-        os.replace(dst, old)
-    os.replace(src, dst)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-def _write_gathered(files: dict, target: Path) -> None:
-    tmp = target.with_name(f".tmp-{target.name}-{uuid.uuid4().hex[:8]}")
-    for rel, data in files.items():
-        p = tmp / rel
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_bytes(data)
-    tmp.mkdir(parents=True, exist_ok=True)
-    _replace_dir(tmp, target)
 
 
 # -- on the client ------------------------------------------------------------------------
@@ -239,6 +220,29 @@ def _table_rows(rows: list[dict], paths: list[str]) -> bytes:
     return buf.getvalue().encode()
 
 
+#: Where the local cluster listens: its scheduler, workers and dashboard on the loopback
+#: interface only (Dask's ":0" would serve the dashboard on every interface).
+LOCAL_HOST = "127.0.0.1"
+
+
+def local_cluster_kwargs(workers: int | None) -> dict:
+    """The LocalCluster arguments of a sweep without ``--scheduler``: ``workers`` (default:
+    one per core) single-threaded worker processes, everything bound to LOCAL_HOST."""
+    return dict(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True, host=LOCAL_HOST,
+                dashboard_address=f"{LOCAL_HOST}:0", silence_logs=40)
+
+
+def dashboard_note(client) -> str | None:
+    """The line naming the Dask dashboard, or None when there is none to see (bokeh,
+    which draws it, is not installed: Dask then serves only a page saying so)."""
+    import importlib.util
+
+    link = client.dashboard_link
+    if not link or importlib.util.find_spec("bokeh") is None:
+        return None
+    return f"Dask dashboard: {link}"
+
+
 def _client(opts: SweepOptions):
     import dask
     from dask.distributed import Client, LocalCluster
@@ -246,12 +250,10 @@ def _client(opts: SweepOptions):
     dask.config.set({"distributed.scheduler.allowed-failures": MAX_RETRIES})
     if opts.scheduler:
         return Client(opts.scheduler, timeout="20s"), None
-    n = opts.workers or os.cpu_count() or 1
     saved = os.environ.get("NUMBA_NUM_THREADS")
     os.environ["NUMBA_NUM_THREADS"] = "1"  # inherited by the worker processes
     try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                               silence_logs=40)
+        cluster = LocalCluster(**local_cluster_kwargs(opts.workers))
     finally:
         if saved is None:
             os.environ.pop("NUMBA_NUM_THREADS", None)
@@ -307,8 +309,9 @@ def sweep(scene: str, opts: SweepOptions) -> dict:
 
         client, cluster = _client(opts)
         try:
-            if opts.info and client.dashboard_link:
-                opts.info(f"Dask dashboard: {client.dashboard_link}")
+            note = dashboard_note(client) if opts.info else None
+            if note:
+                opts.info(note)
             futures = {}
             for r in todo:
                 fut = client.submit(execute, scene, r["params"], str(runs_dir / r["id"]), opts.gather, opts.render,
@@ -317,14 +320,7 @@ def sweep(scene: str, opts: SweepOptions) -> dict:
             done = len(rows) - len(todo)
             for fut in as_completed(futures):
                 r = futures[fut]
-                try:
-                    res = fut.result()
-                except Exception as exc:  # the worker died more than MAX_RETRIES times, or Dask failed
-                    res = {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "worker": None}
-                files = res.pop("files", None)
-                if opts.gather and files is not None:
-                    _write_gathered(files, runs_dir / r["id"])
-                r.update(res)
+                r.update(_outcome(fut, runs_dir / r["id"], opts.gather))
                 r["attempts"] = _attempts(client, fut)
                 done += 1
                 save()
@@ -337,6 +333,21 @@ def sweep(scene: str, opts: SweepOptions) -> dict:
     for stale in runs_dir.glob(".tmp-*"):
         shutil.rmtree(stale, ignore_errors=True)
     return save()
+
+
+def _outcome(fut, target: Path, gather: bool) -> dict:
+    """A finished run's row: its result, its gathered files written onto ``target``."""
+    try:
+        res = fut.result()
+    except Exception as exc:  # the worker died more than MAX_RETRIES times, or Dask failed
+        return {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "worker": None}
+    files = res.pop("files", None)
+    if gather and files is not None:
+        try:
+            write_gathered(files, target)
+        except (ValueError, OSError) as exc:  # a refused file name: nothing of it is written
+            res.update(status="failed", error=str(exc))
+    return res
 
 
 def _attempts(client, fut) -> int:

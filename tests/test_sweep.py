@@ -211,3 +211,19 @@ def test_runs_on_an_existing_scheduler(tmp_path):
             if p is not None:
                 p.terminate()
                 p.wait(timeout=30)
+
+
+def test_a_real_local_cluster_listens_on_127_0_0_1_only():
+    """The sweep's own LocalCluster: scheduler, worker and the dashboard's HTTP server (it
+    runs even without bokeh) bound to the loopback interface, not to every interface."""
+    from dask.distributed import LocalCluster
+
+    from hairsim.sweep import local_cluster_kwargs
+
+    with LocalCluster(**local_cluster_kwargs(1)) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        workers = list(cluster.scheduler_info["workers"])
+        assert workers and all(w.startswith("tcp://127.0.0.1:") for w in workers)
+        http = cluster.scheduler.http_server
+        bound = {sock.getsockname()[0] for sock in http._sockets.values()}
+        assert bound == {"127.0.0.1"}, bound
