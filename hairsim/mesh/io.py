@@ -253,12 +253,20 @@ def load(path) -> Topology:
             points, cells = _read_vtk(path)
         except MeshError as second:
             raise MeshError(path, f"{first.problem}; VTK: {second.problem}") from None
-    return validate(_convert(path, np.asarray(points, dtype=np.float64)[:, :3] if np.ndim(points) == 2 and
-                             np.shape(points)[1] >= 3 else _pad(points), cells))
+    return validate(_convert(path, _points3(path, points), cells))
 
 
-def _pad(points):
+def _points3(path, points) -> np.ndarray:
+    """(n, 3) points from meshio's (n, 2 or more) ones; an empty file's points (meshio
+    gives an empty 1-D array) become (0, 3), which validate refuses as a mesh with no
+    points."""
     p = np.asarray(points, dtype=np.float64)
+    if p.size == 0:
+        return np.zeros((0, 3))
+    if p.ndim != 2:
+        raise MeshError(path, f"its points have shape {p.shape}, expected (n, 3)")
+    if p.shape[1] >= 3:
+        return p[:, :3]
     out = np.zeros((len(p), 3))
     out[:, :p.shape[1]] = p
     return out
