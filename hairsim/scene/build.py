@@ -15,6 +15,7 @@ from ..control import Rigid
 from ..errors import SceneError
 from ..forces import Attractor, Springs, Vortex, Wind
 from ..integrators import IMPLICIT, get
+from . import limits
 from .assemble import assemble
 from .layout import Layout
 from .objects import build_object
@@ -128,15 +129,19 @@ def _limits_and_scripts(path, spec, asm):
 
 
 def _schedule_events(name, system, layout, events):
+    """Schedule the [[event]] tables in the order the Timeline applies them (time, then
+    file order), refusing now what would fail at its time: a particle that does not exist
+    yet, an attach of a particle to itself, a release of a particle no drag holds."""
     created = 0
     n_out = layout.n_written
+    dragged = set()
     for k, ev in sorted(enumerate(events), key=lambda e: (e[1]["time"], e[0])):
         where = f"{name}: [[event]] #{k + 1}"
         action = ev["action"]
 
-        def to_state(out_index):
+        def to_state(out_index, key="particle"):
             if not isinstance(out_index, int) or not (0 <= out_index < n_out + created):
-                raise SceneError(where, f"particle {out_index!r} does not exist at t = {ev['time']} "
+                raise SceneError(where, f"key '{key}': particle {out_index!r} does not exist at t = {ev['time']} s "
                                         f"(0 .. {n_out + created - 1})")
             return out_index if out_index < n_out else layout.n_state0 + (out_index - n_out)
 
@@ -146,9 +151,9 @@ def _schedule_events(name, system, layout, events):
             system.schedule(ev["time"], "create", position=ev["position"], velocity=ev["velocity"], mass=ev["mass"])
             created += 1
         elif action == "attach":
-            i, j = (to_state(p) for p in ev["particles"])
+            i, j = (to_state(p, "particles") for p in ev["particles"])
             if i == j:
-                raise SceneError(where, f"attach needs two different particles, got {ev['particles']}")
+                raise SceneError(where, f"key 'particles': attach needs two different particles, got {ev['particles']}")
             system.schedule(ev["time"], "attach", i=i, j=j, ks=ev["ks"], kd=ev["kd"], rest=ev["rest"])
         elif action == "drag":
             i = to_state(ev["particle"])
@@ -161,8 +166,28 @@ def _schedule_events(name, system, layout, events):
                 system.schedule(ev["time"], "drag", i=i, path=(times, pts), ks=ev["ks"], kd=ev["kd"])
             else:
                 system.schedule(ev["time"], "drag", i=i, target=ev["target"], ks=ev["ks"], kd=ev["kd"])
+            dragged.add(i)
+        elif action == "release":
+            i = to_state(ev["particle"])
+            if i not in dragged:
+                raise SceneError(where, f"key 'particle': release of particle {ev['particle']} at t = {ev['time']} s, "
+                                        f"but no earlier drag event holds it")
+            dragged.discard(i)
+            system.schedule(ev["time"], action, i=i)
         else:
             system.schedule(ev["time"], action, i=to_state(ev["particle"]))
+
+
+def _check_camera(name, render):
+    if render["camera"] != "manual":
+        return
+    where = f"{name}: [render]"
+    for key in ("position", "focal_point"):
+        if render[key] is None:
+            raise SceneError(where, f"camera = \"manual\" needs key '{key}' [x, y, z] (m)")
+    if render["position"] == render["focal_point"]:
+        raise SceneError(where, "key 'position' must differ from 'focal_point' (the camera looks along their "
+                                "difference)")
 
 
 def build(source, frames: int | None = None, overrides=(), allow_empty: bool = False) -> Scene:
@@ -172,12 +197,15 @@ def build(source, frames: int | None = None, overrides=(), allow_empty: bool = F
     spec, raw, name, base = read_scene(source, overrides, allow_empty)
     sim = spec["simulation"]
     fps = float(sim["fps"])
-    if frames is None:
-        frames = sim["frames"] if sim["frames"] is not None else (
-            round(sim["duration"] * fps) if sim["duration"] is not None else None)
-    if frames is None:
-        raise SceneError(f"{name}: [simulation]", "give 'duration' [s] or 'frames'")
-    bodies = [build_object(f"{name}: [[object]] #{i + 1}", obj, base) for i, obj in enumerate(spec["object"])]
+    frames = limits.frame_count(name, sim, frames)
+    limits.check_substeps(name, frames, fps, float(sim["dt"]))
+    _check_camera(name, spec["render"])
+    budget = limits.Budget()
+    for i, obj in enumerate(spec["object"]):  # generated and listed objects, before any is built
+        size = limits.object_size(obj)
+        if size is not None:
+            budget.add(f"{name}: [[object]] #{i + 1}", *size)
+    bodies = [build_object(f"{name}: [[object]] #{i + 1}", obj, base, budget) for i, obj in enumerate(spec["object"])]
     colliders = _colliders(name, spec)
     fields = _fields(name, spec)
     asm = assemble(bodies, gravity=sim["gravity"], drag=sim["drag"],

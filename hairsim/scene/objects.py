@@ -12,6 +12,8 @@ from ..mesh import build_cloth, build_hair, build_particles, build_volume, load,
 from ..mesh import generators as gen
 from ..mesh.material import preset
 from ..mesh.topology import Topology
+from . import limits
+from .checks import is_index, show
 
 MATERIAL = {"hair": ("stretch_stiffness", "bending_stiffness", "twist_stiffness", "youngs_modulus", "shear_modulus",
                      "radius", "damping", "air_drag"),
@@ -76,8 +78,8 @@ def _nail_indices(where, body, nail):
         if not inside.any():
             raise SceneError(where, "nail.box contains no particle of the object")
         return np.flatnonzero(inside)
-    if not all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i < body.n_written for i in nail):
-        raise SceneError(where, f"nail indices must be integers in [0, {body.n_written - 1}], got {nail!r}")
+    if not all(is_index(i) and i < body.n_written for i in nail):
+        raise SceneError(where, f"key 'nail': indices must be integers in [0, {body.n_written - 1}], got {show(nail)}")
     return np.asarray(nail, dtype=np.int64)
 
 
@@ -87,16 +89,28 @@ def _particles(where, spec):
     for bad in ("mesh", "generate"):
         if spec[bad] is not None:
             raise SceneError(where, f"a particles object takes 'points', not '{bad}'")
+    for key in ("transform", "material", "density", *ALL_MATERIAL):
+        if spec[key] is not None:
+            raise SceneError(where, f"key '{key}' does not apply to kind = \"particles\" (they take points, "
+                                    f"springs, ks, kd, rest and mass)")
+    n = len(spec["points"])
+    if isinstance(spec["mass"], list) and len(spec["mass"]) != n:
+        raise SceneError(where, f"key 'mass' must be one number or {n} values (one per point), got "
+                                f"{len(spec['mass'])} values")
+    for k, (i, j) in enumerate(spec["springs"] or []):
+        if i >= n or j >= n or i == j:
+            problem = f"joins particle {i} to itself" if i == j else f"refers to a particle beyond {n - 1}"
+            raise SceneError(where, f"key 'springs': spring {k} [{i}, {j}] {problem}")
+    if spec["velocities"] is not None and len(spec["velocities"]) != n:
+        raise SceneError(where, f"key 'velocities' must give {n} vectors [vx, vy, vz] (one per point), got "
+                                f"{len(spec['velocities'])}")
     try:
         body = build_particles(spec["points"], spec["springs"] or [], spec["ks"], spec["kd"], spec["rest"],
                                1.0 if spec["mass"] is None else spec["mass"], spec["name"] or "particles")
     except ValueError as exc:
         raise SceneError(where, str(exc)) from None
     if spec["velocities"] is not None:
-        vel = np.asarray(spec["velocities"], dtype=float)
-        if vel.shape != (body.n, 3):
-            raise SceneError(where, f"velocities must be {body.n} vectors [vx, vy, vz]")
-        body.v0 = vel
+        body.v0 = np.asarray(spec["velocities"], dtype=float)
     return body
 
 
@@ -117,7 +131,7 @@ def _material(where, spec):
     return values, spec["density"] if spec["density"] is not None else density
 
 
-def _meshed(where, spec, base: Path):
+def _meshed(where, spec, base: Path, budget=None):
     kind = spec["kind"]
     if (spec["mesh"] is None) == (spec["generate"] is None):
         raise SceneError(where, "give exactly one of 'mesh' and 'generate'")
@@ -128,6 +142,9 @@ def _meshed(where, spec, base: Path):
         top = load(base / spec["mesh"]) if spec["mesh"] is not None else validate(_generate(where, spec["generate"]))
     except MeshError as exc:
         raise SceneError(where, f"mesh {exc}") from None
+    if spec["mesh"] is not None and budget is not None:  # generated objects were counted from their parameters
+        size = limits.topology_size(kind, len(top.all_points), len(top.lines), len(top.triangles), len(top.tetra))
+        budget.add(where, *size, f"mesh {spec['mesh']}")
     top = _transform(top, spec["transform"])
     material, density = _material(where, spec)
     mass = spec["mass"]
@@ -148,9 +165,10 @@ def _meshed(where, spec, base: Path):
         raise SceneError(where, f"mesh {exc}") from None
 
 
-def build_object(where, spec, base: Path):
-    """The Body of one validated [[object]] table."""
-    body = _particles(where, spec) if spec["kind"] == "particles" else _meshed(where, spec, base)
+def build_object(where, spec, base: Path, budget=None):
+    """The Body of one validated [[object]] table; a mesh file's particles and springs are
+    added to ``budget`` (a ``limits.Budget``) once it is read, before they are built."""
+    body = _particles(where, spec) if spec["kind"] == "particles" else _meshed(where, spec, base, budget)
     nail = _nail_indices(where, body, spec["nail"])
     if nail is not None:
         body.nailed = np.unique(np.concatenate([body.nailed, nail])).astype(np.int64)

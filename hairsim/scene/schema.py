@@ -8,12 +8,12 @@ event action needs included.
 
 from __future__ import annotations
 
-import math
-
 from ..integrators import INTEGRATORS as _REGISTRY
 from ..mesh.material import PRESETS
-
-NUMBER = (int, float)
+from . import limits
+from .checks import (NUMBER, at_least_2, box, colour, fraction, frame_count, frame_rate, increasing_times,
+                     index_pairs, masses, non_negative, nonzero_vec3, number_list, pixels, positive, positive_vec3,
+                     time_step, unit_interval, vec3, vec3_list)
 
 
 class Key:
@@ -30,79 +30,15 @@ class Key:
 REQUIRED = object()
 INTEGRATORS = tuple(_REGISTRY)
 
-
-def positive(v):
-    return None if v > 0 else "must be > 0"
-
-
-def non_negative(v):
-    return None if v >= 0 else "must be >= 0"
-
-
-def fraction(v):
-    return None if 0 < v < 1 else "must be in (0, 1)"
-
-
-def _is_number(c) -> bool:
-    return isinstance(c, NUMBER) and not isinstance(c, bool)
-
-
-def _finite(c) -> bool:
-    return _is_number(c) and math.isfinite(c)
-
-
-def vec3(v):
-    if not (isinstance(v, list) and len(v) == 3 and all(_finite(c) for c in v)):
-        return "must be a list of 3 finite numbers [x, y, z]"
-    return None
-
-
-def nonzero_vec3(v):
-    return vec3(v) or (None if any(c != 0 for c in v) else "must not be the zero vector")
-
-
-def vec3_list(v):
-    if not (isinstance(v, list) and v and all(vec3(p) is None for p in v)):
-        return "must be a non-empty list of [x, y, z] (3 finite numbers each)"
-    return None
-
-
-def number_list(v):
-    if not (isinstance(v, list) and v and all(_finite(c) for c in v)):
-        return "must be a non-empty list of finite numbers"
-    return None
-
-
-def increasing_times(v):
-    if number_list(v) or any(b <= a for a, b in zip(v, v[1:])):
-        return "must be a non-empty list of strictly increasing finite times"
-    return None
-
-
-def index_pairs(v):
-    if not (isinstance(v, list) and all(isinstance(p, list) and len(p) == 2 and all(
-            isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in p) for p in v)):
-        return "must be a list of [i, j] pairs of integers >= 0"
-    return None
-
-
-def box(v):
-    if not (isinstance(v, list) and len(v) == 2 and all(vec3(p) is None for p in v)):
-        return "must be [[x0, y0, z0], [x1, y1, z1]]"
-    return None
-
-
-def unit_interval(v):
-    return None if 0 <= v <= 1 else "must be in [0, 1]"
-
-
 SIMULATION = {
     "duration": Key(NUMBER, None, "s", "simulated time; writes round(duration * fps) + 1 frames (frame 0 is the "
-                    "initial state). Give this or `frames`.", positive),
-    "frames": Key(int, None, "", "number of frames after frame 0 (alternative to `duration`)", positive),
-    "fps": Key(NUMBER, 30, "1/s", "output frames per simulated second", positive),
-    "dt": Key(NUMBER, 1e-4, "s", "the substep (upper bound: each frame is split into equal substeps <= dt)",
-              positive),
+                    "initial state; at least one frame). Give this or `frames`.", positive),
+    "frames": Key(int, None, "", f"number of frames after frame 0 (alternative to `duration`; at most "
+                  f"{limits.MAX_FRAMES:,})", frame_count),
+    "fps": Key(NUMBER, 30, "1/s", f"output frames per simulated second ({limits.MIN_FPS:g} to {limits.MAX_FPS:g})",
+               frame_rate),
+    "dt": Key(NUMBER, 1e-4, "s", f"the substep (upper bound: each frame is split into equal substeps <= dt; at "
+              f"least {limits.MIN_DT:g} s)", time_step),
     "integrator": Key(str, "symplectic_euler", "", "integrator name", choices=INTEGRATORS),
     "cg_tolerance": Key(NUMBER, 1e-4, "", "baraff_witkin and selle: relative CG residual (implicit_euler sets "
                         "its CG tolerances from `newton_tolerance`)", positive),
@@ -156,7 +92,7 @@ OBJECT = {
                    "`radius`), areal (cloth) or volumetric (volume) density; defaults 6.63e-6 (human hair), 0.15, "
                    "1000", positive),
     "mass": Key((int, float, list), None, "kg", "total mass (instead of density); for `particles` a scalar "
-                "per particle or one value per point"),
+                "per particle or one value per point", masses),
     "material": Key(str, None, "", "a preset: human_hair (hair); cotton, silk, denim (cloth); jelly, rubber "
                     "(volume). Explicit keys override it (values and sources: docs/materials.md)",
                     choices=tuple(PRESETS)),
@@ -199,13 +135,6 @@ OBJECT = {
     "rest": Key(list, None, "m", "particles: rest lengths (default: initial distances)", number_list),
     "velocities": Key(list, None, "m/s", "particles: one initial velocity per point", vec3_list),
 }
-
-def at_least_2(v):
-    return None if v >= 2 else "must be >= 2"
-
-
-def positive_vec3(v):
-    return vec3(v) or (None if all(c > 0 for c in v) else "must have 3 numbers > 0")
 
 
 def _strands(extra=None):
@@ -319,8 +248,8 @@ OUTPUT = {
     "mesh_series": Key(bool, True, "", "write DIR/mesh/frame_NNNNN.vtu and DIR/sim.pvd"),
     "render": Key(bool, True, "", "render DIR/frames/frame_NNNNN.png"),
     "video": Key(str, "mp4", "", "video of the frames", choices=("mp4", "gif", "none")),
-    "width": Key(int, 800, "px", "frame width (even numbers for mp4)", positive),
-    "height": Key(int, 600, "px", "frame height", positive),
+    "width": Key(int, 800, "px", f"frame width (even numbers for mp4; at most {limits.MAX_PIXELS})", pixels),
+    "height": Key(int, 600, "px", f"frame height (at most {limits.MAX_PIXELS})", pixels),
 }
 
 RENDER = {
@@ -328,13 +257,15 @@ RENDER = {
                   "focal_point and up", choices=("auto", "manual")),
     "position": Key(list, None, "m", "camera position", vec3),
     "focal_point": Key(list, None, "m", "camera focal point", vec3),
-    "up": Key(list, [0.0, 0.0, 1.0], "", "camera up direction", vec3),
-    "view": Key(list, [1.0, -1.6, 0.8], "", "auto camera: direction from the scene centre to the camera", vec3),
-    "background": Key(str, "white", "", "background colour (a name or #rrggbb)"),
+    "up": Key(list, [0.0, 0.0, 1.0], "", "camera up direction", nonzero_vec3),
+    "view": Key(list, [1.0, -1.6, 0.8], "", "auto camera: direction from the scene centre to the camera",
+                nonzero_vec3),
+    "background": Key(str, "white", "", "background colour (a pyvista colour name or #rrggbb)", colour),
     "color_by": Key(str, "none", "", "colour particles by", choices=("none", "speed", "strain")),
     "hair_style": Key(str, "lines", "", "draw hair as", choices=("lines", "tubes")),
     "show_colliders": Key(bool, True, "", "draw planes, spheres and capsules"),
-    "line_width": Key(NUMBER, 2.0, "px", "hair line width", positive),
+    "line_width": Key(NUMBER, 2.0, "px", "hair line width (at most 100)",
+                      lambda v: None if 0 < v <= 100 else "must be in (0, 100] px"),
 }
 
 TABLES = {"simulation": (SIMULATION, False), "object": (OBJECT, True), "collider": (COLLIDER, True),
@@ -365,7 +296,8 @@ def markdown() -> str:
            "A scene is a TOML file (read with `tomllib`). Paths are relative to the scene file. An unknown key, a "
            "wrong type or an out-of-range value is an error that names the file, the table and the key. "
            "`hairsim check SCENE` validates a scene and builds every object without running it.", "",
-           "This page is generated from `hairsim/scene/schema.py`.", ""]
+           "This page is generated from `hairsim/scene/schema.py`: `python -c \"from hairsim.scene.schema import "
+           "markdown; print(markdown(), end='')\" > docs/scenes.md`.", ""]
     for table, (keys, array) in TABLES.items():
         out += [f"## `{'[[' + table + ']]' if array else '[' + table + ']'}`", ""] + _rows(keys)
     out += ["Each event action needs: " + "; ".join(f"`{a}`: " + ", ".join(f"`{k}`" for k in needs)
@@ -382,4 +314,18 @@ def markdown() -> str:
             "## Integrators (`[simulation] integrator`)", "", "| name | order | kind | source |", "|---|---|---|---|"]
     for name, cls in _REGISTRY.items():
         out.append(f"| `{name}` | {cls.order} | {'explicit' if cls.explicit else 'implicit'} | {cls.source} |")
-    return "\n".join(out + [""])
+    return "\n".join(out + [""] + _limits())
+
+
+def _limits() -> list:
+    L = limits
+    return ["## Limits", "",
+            "Checked before anything is simulated or written (a refused scene exits 2 with the estimate):", "",
+            f"- the scene file is a regular file of at most {L.MAX_SCENE_BYTES // 2**20} MiB, in UTF-8; numbers are "
+            "finite (TOML's `nan` and `inf` are refused), integers fit in 64 bits, `true`/`false` are not numbers;",
+            f"- `dt` >= {L.MIN_DT:g} s, `fps` from {L.MIN_FPS:g} to {L.MAX_FPS:g}, from 1 to {L.MAX_FRAMES:,} "
+            f"frames, at most {L.MAX_SUBSTEPS:.0e} substeps in the run (frames x ceil(1 / (fps dt)));",
+            f"- frames of at most {L.MAX_PIXELS} x {L.MAX_PIXELS} px;",
+            "- the particles and springs of all objects, estimated from the generators' parameters, the listed "
+            "points or the mesh files' counts, at about "
+            f"{L.PARTICLE_BYTES} bytes per particle and {L.SPRING_BYTES} per spring, fit in the machine's memory.", ""]
