@@ -36,10 +36,12 @@ def _local_imports(source: Path, package: Path) -> set[Path]:
         base = source.parent
         for _ in range(len(dots) - 1):
             base = base.parent
-        target = base.joinpath(*module.split(".")) if module else base
-        candidates = [target.with_suffix(".py"), target / "__init__.py"]
-        if not module:  # ``from . import a, b``: each name may be a module
-            candidates += [base / f"{name.split()[0].strip('(),')}.py" for name in names.split(",")]
+        if module:
+            target = base.joinpath(*module.split("."))
+            candidates = [target.with_suffix(".py"), target / "__init__.py"]
+        else:  # ``from . import a, b``: the names are modules, or else attributes of the package
+            modules = [base / f"{name.split()[0].strip('(),')}.py" for name in names.split(",")]
+            candidates = modules if all(m.is_file() for m in modules) else modules + [base / "__init__.py"]
         found.update(c for c in candidates if c.is_file() and package in c.parents)
     return found
 

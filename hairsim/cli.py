@@ -1,20 +1,29 @@
 """The ``hairsim`` command line. The only place that turns errors into exit codes.
 
-Exit codes: 0 success, 2 bad input (one line, no traceback), 3 divergence (with the
-diagnosis), 130 interrupted; `hairsim sweep` exits 1 when some runs failed (a diverged
-run is a result: 0).
+Exit codes: 0 success, 1 internal error (one line and the path of a log holding the
+traceback), 2 bad input or an unusable output folder (one line, no traceback), 3
+divergence (with the diagnosis), 4 an I/O error during the run (one line naming the
+path and the OS error; earlier frames stay valid), 130 interrupted (SIGINT), 143
+terminated (SIGTERM); `hairsim sweep` exits 1 when some runs failed (a diverged run is
+a result: 0).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import signal
 import sys
+import tempfile
+import time
+import traceback
 from pathlib import Path
 
-from .errors import HairsimError, MeshError, SceneError, SimulationDiverged
+from .errors import HairsimError, MeshError, OutputError, SceneError, SimulationDiverged, Terminated
 
-EXIT_OK, EXIT_SOME_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_OK, EXIT_SOME_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_IO, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
+EXIT_INTERNAL, EXIT_TERMINATED = 1, 143
 
 
 def _err(text: str) -> None:
@@ -75,17 +84,24 @@ def _cmd_run(args) -> int:
     warn = (lambda text: print(f"hairsim: warning: {text}", file=sys.stderr)) if not args.quiet else None
     try:
         result = run(args.scene, RunOptions(out, args.frames, False if args.no_render else None, args.video,
-                                            args.overwrite, args.resume, progress, warn, _overrides(args)))
+                                            args.overwrite, args.resume, progress, warn, _overrides(args),
+                                            args.threads))
     finally:
         progress.close()
+    if result.status == "io_error":
+        _err(f"{result.error} ({result.frames_written} frames before it are complete in {out})")
+        return EXIT_IO
+    if result.status == "failed":
+        raise result.error
     if result.status == "diverged":
         print(f"hairsim: {result.error}\nFrames written so far are valid; see {out / 'summary.json'}.",
               file=sys.stderr)
         return EXIT_DIVERGED
     if result.status == "interrupted":
-        print(f"hairsim: interrupted; {result.frames_written} frames are complete in {out} "
-              f"(continue with: hairsim run --resume {out})", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        print(f"hairsim: {'terminated' if isinstance(result.error, Terminated) else 'interrupted'}; "
+              f"{result.frames_written} frames are complete in {out} (continue with: hairsim run --resume {out})",
+              file=sys.stderr)
+        return EXIT_TERMINATED if isinstance(result.error, Terminated) else EXIT_INTERRUPTED
     if not args.quiet:
         s = result.summary
         print(f"{result.frames_written} frames, {s['totals']['substeps']:,} substeps in "
@@ -102,6 +118,7 @@ def _overrides(args) -> tuple:
 def _cmd_check(args) -> int:
     import numpy as np
 
+    from .integrators import IMPLICIT
     from .scene import build
     from .stability import estimate_dt
 
@@ -123,6 +140,8 @@ def _cmd_check(args) -> int:
     if np.isfinite(stable):
         verdict = "ok" if scene.dt <= stable else "TOO LARGE: the run will diverge"
         print(f"  stable dt estimate for {scene.integrator}: {stable:.3g} s (dt = {scene.dt:g} s: {verdict})")
+    elif scene.integrator not in IMPLICIT:
+        print(f"  stable dt estimate for {scene.integrator}: no stiffness or damping bounds the step")
     return EXIT_OK
 
 
@@ -146,21 +165,24 @@ def _cmd_info(args) -> int:
 
 
 def _cmd_render(args) -> int:
-    import json
-
     from .render import render_run
+    from .rundir import RunFolder
     from .scene import build
 
     out = Path(args.dir)
-    try:
-        summary = json.loads((out / "summary.json").read_text())
-    except (OSError, ValueError):
-        raise SceneError(str(out), "not a hairsim run folder (no readable summary.json)") from None
-    if not (out / "sim.pvd").exists():
-        raise SceneError(str(out), "the run wrote no mesh series (sim.pvd) to render")
-    scene = build(summary["scene"], frames=1)
-    video = args.video or scene.spec["output"]["video"]
-    files = render_run(out, scene, scene.spec["render"], scene.spec["output"], video)
+    with RunFolder.open(out, create=False) as folder:
+        try:
+            summary = json.loads(folder.read("summary.json") or b"")
+            scene_path = summary["scene"]
+            if not isinstance(scene_path, str):
+                raise TypeError
+        except (ValueError, KeyError, TypeError):
+            raise SceneError(str(out), "not a hairsim run folder (no readable summary.json naming its scene)") from None
+        if folder.read("sim.pvd") is None:
+            raise SceneError(str(out), "the run wrote no mesh series (sim.pvd) to render")
+        scene = build(scene_path, frames=1)
+        video = args.video or scene.spec["output"]["video"]
+        files = render_run(out, scene, scene.spec["render"], scene.spec["output"], video, write=folder.write)
     print(f"rendered {len([f for f in files if f.endswith('.png')])} frames" +
           (f" and video.{video}" if video != "none" else "") + f" in {out}")
     return EXIT_OK
@@ -248,8 +270,9 @@ def _cmd_play(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hairsim", description="Mass-spring hair, cloth and soft volumes.",
-                                     epilog="Exit codes: 0 ok, 2 bad input, 3 diverged, 130 interrupted "
-                                            "(sweep: 1 when some runs failed).")
+                                     epilog="Exit codes: 0 ok, 1 internal error, 2 bad input or unusable "
+                                            "output folder, 3 diverged, 4 I/O error during the run, 130 interrupted, "
+                                            "143 terminated (sweep: 1 when some runs failed).")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a TOML scene: frames, video, mesh series and summary")
     run.add_argument("scene", nargs="?", help="the scene file (omit with --resume DIR)")
@@ -319,10 +342,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame):
+    raise Terminated()
+
+
+def _internal_error(exc: BaseException, args) -> int:
+    """One line, and the traceback in a log: ``DIR/hairsim-error.log`` in the run folder
+    when there is one, else in the temporary folder."""
+    out = getattr(args, "out", None) or getattr(args, "dir", None)
+    logs = [Path(out) / "hairsim-error.log"] if out and Path(out).is_dir() and not Path(out).is_symlink() else []
+    logs.append(Path(tempfile.gettempdir()) / f"hairsim-error-{os.getpid()}-{int(time.time())}.log")
+    for log in logs:
+        try:
+            with os.fdopen(os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW, 0o666), "w") as fh:
+                fh.write("".join(traceback.format_exception(type(exc), exc, exc.__traceback__)))
+            break
+        except OSError:
+            log = None
+    _err(f"internal error: {type(exc).__name__}: {exc}" + (f" (traceback in {log})" if log else ""))
+    return EXIT_INTERNAL
+
+
 def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
+        signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread: signals are not ours to handle
+        pass
+    args = None
+    try:
+        args = build_parser().parse_args(argv)
         return args.func(args)
     except (MeshError, SceneError, ValueError) as exc:
         _err(exc)
@@ -330,12 +378,22 @@ def main(argv=None) -> int:
     except SimulationDiverged as exc:
         print(f"hairsim: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
+    except OutputError as exc:
+        _err(exc)
+        return EXIT_IO
     except HairsimError as exc:
         _err(exc)
         return EXIT_BAD_INPUT
+    except Terminated:
+        print("hairsim: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("hairsim: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except SystemExit:
+        raise
+    except Exception as exc:  # a bug: one line for the user, the traceback in a log
+        return _internal_error(exc, args)
 
 
 if __name__ == "__main__":

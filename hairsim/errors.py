@@ -62,3 +62,18 @@ class SimulationDiverged(HairsimError):
             f"simulation diverged ({reason}) at t = {self.t:.6g} s in frame {self.frame}; "
             f"worst particles: {worst_txt}{dt_txt}. {suggestion}"
         )
+
+
+class OutputError(HairsimError):
+    """Writing or reading a run's files failed (full disk, permissions, a folder that
+    turned into a symlink). ``path`` is the file, ``reason`` the OS error; the CLI
+    exits 4 and the frames written before stay valid."""
+
+    def __init__(self, path, reason: str):
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like an interrupt (the CLI exits 143)."""

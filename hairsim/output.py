@@ -11,7 +11,13 @@ Layout of DIR (the contract):
 * ``frames/frame_00000.png`` and ``video.mp4`` (or ``.gif``) when rendering is on;
 * ``summary.json``: scene path and sha256, versions, integrator, dt, one entry per frame,
   totals, ``status`` and the list of files written (what ``--overwrite`` removes);
-* ``checkpoint.npz``: the last complete frame's full state, for ``--resume``.
+* ``checkpoint.npz``: the last complete frame's full state, for ``--resume``;
+* ``journal.jsonl``: the run's header, then one line per committed frame (its summary
+  row, and its files with size and sha256): what ``--resume`` rebuilds the summary,
+  the PVD and the file list from (``hairsim.journal``);
+* ``.hairsim.lock``: the lock a running process holds (``hairsim.rundir``).
+
+Files are written with mode 0666 less the umask (0644 by default).
 """
 
 from __future__ import annotations
@@ -33,11 +39,22 @@ class Frame:
         self.t, self.points, self.velocity, self.cells = float(t), points, velocity, cells
 
 
+def umask() -> int:
+    """The process's umask (read without changing it for longer than a call)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: Path, data: bytes) -> None:
+    """Replace ``path`` with ``data`` (temporary file, fsync, rename; mode 0666 less the
+    umask). Run folders write through ``hairsim.rundir.RunFolder`` instead, which also
+    refuses symlinks; this is for single files the user names (sweep tables, scenes)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o666 & ~umask())
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
@@ -74,6 +91,11 @@ def pvd_bytes(entries) -> bytes:
 
 def json_bytes(obj) -> bytes:
     return (json.dumps(obj, indent=1, allow_nan=False, default=_jsonable) + "\n").encode()
+
+
+def json_line(obj) -> bytes:
+    """One compact JSON line (a journal record)."""
+    return (json.dumps(obj, separators=(",", ":"), allow_nan=False, default=_jsonable) + "\n").encode()
 
 
 def _jsonable(o):

@@ -1,22 +1,29 @@
 """The scene runner: build a scene, advance it frame by frame, write the output layout
-of ``hairsim.output``, diagnose blow-ups, and resume from checkpoints bit for bit.
-Rendering is a later stage (``hairsim.pipeline``); the runner keeps the frames in memory
-for it when asked."""
+of ``hairsim.output`` into a locked run folder (``hairsim.rundir``) with one commit
+point per frame (``hairsim.journal``), diagnose blow-ups, and resume from checkpoints
+bit for bit. Rendering is a later stage (``hairsim.pipeline``); the runner keeps the
+frames in memory for it when asked."""
 
 from __future__ import annotations
 
-import json
-import shutil
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numba
 import numpy as np
 
-from . import __version__, diagnose, output
+from . import __version__, diagnose
 from . import scene as scene_mod
-from .errors import SceneError, SimulationDiverged
+from .errors import OutputError, SceneError, SimulationDiverged
+from . import record
+from .journal import JOURNAL, Journal
+from .record import CHECKPOINT, Writer
+from .rundir import RunFolder
+from .scene.limits import check_output
 from .stability import estimate_dt
 
 
@@ -31,6 +38,7 @@ class RunOptions:
     progress: object = None  # callable(frame, frames, t, substeps_per_s) or None
     warn: object = None  # callable(text) for pre-run warnings
     overrides: tuple = ()  # ((path, value), ...): scene keys set on top of the file (hairsim run --set)
+    threads: int | None = None  # recorded with the run, so that --resume keeps it
 
 
 @dataclass
@@ -48,99 +56,29 @@ class RunResult:
     writer: object = None  # the run's Writer (what the render stage adds its files to)
 
 
-class Writer:
-    """Writes one run's files and keeps the list of them for the summary."""
-
-    def __init__(self, out: Path, scene, enabled: bool, keep: bool):
-        self.out, self.scene, self.enabled, self.keep = out, scene, enabled, keep
-        self.files = set()
-        self.pvd = []
-        self.frames = []  # in-memory frames for the renderer (when rendering is on)
-
-    def write(self, rel: str, data: bytes):
-        output.atomic_write(self.out / rel, data)
-        self.files.add(rel)
-
-    def cells(self):
-        return self.scene.output_cells()
-
-    def save_summary(self, summary: dict) -> None:
-        summary["files"] = sorted(self.files)
-        frames = summary["frames"]
-        summary["totals"] = {"frames": len(frames), "substeps": sum(f["substeps"] for f in frames),
-                             "sim_wall_s": sum(f["wall_s"] for f in frames)}
-        output.atomic_write(self.out / "summary.json", output.json_bytes(summary))
-
-    def frame(self, k: int, t: float):
-        if not (self.enabled or self.keep):
-            return
-        sc = self.scene
-        idx = sc.output_indices()
-        s = sc.system.state
-        cells = self.cells()
-        if self.keep:
-            self.frames.append(output.Frame(t, s.x[idx].copy(), s.v[idx].copy(), dict(cells)))
-        if not self.enabled:
-            return
-        rel = f"mesh/{output.frame_name(k, 'vtu')}"
-        self.write(rel, output.vtu_bytes(s.x[idx], s.v[idx], sc.object_ids(), cells))
-        self.pvd = [e for e in self.pvd if e[1] != rel] + [(t, rel)]
-        self.write("sim.pvd", output.pvd_bytes(self.pvd))
-
-
-def _prepare_dir(out: Path, opts: RunOptions):
-    if opts.resume:
-        if not (out / "summary.json").exists() or not (out / "checkpoint.npz").exists():
-            raise SceneError(str(out), "nothing to resume: no summary.json and checkpoint.npz from a previous run")
-        return
-    if out.exists() and any(out.iterdir()):
-        if not opts.overwrite:
-            raise SceneError(str(out), "output folder exists and is not empty; use --overwrite (removes only the "
-                                       "files of the previous hairsim run) or --resume, or choose --out")
-        summary = out / "summary.json"
-        if summary.exists():
-            try:
-                files = json.loads(summary.read_text()).get("files", [])
-            except (OSError, ValueError):
-                files = []
-            for rel in files + ["summary.json", "checkpoint.npz"]:
-                p = (out / rel).resolve()
-                if out.resolve() in p.parents and p.is_file():
-                    p.unlink()
-            for sub in ("mesh", "frames"):
-                d = out / sub
-                if d.is_dir() and not any(d.iterdir()):
-                    d.rmdir()
-    out.mkdir(parents=True, exist_ok=True)
-
-
-def _checkpoint(scene, frame: int) -> bytes:
-    return output.npz_bytes(frame=frame, **scene.system.save())
-
-
-def _restore(scene, ck) -> int:
-    scene.system.restore(ck)
-    return int(ck["frame"])
-
-
-def _load_previous(out: Path, opts: RunOptions):
-    """The previous run's summary and scene path, for --resume (its overrides are kept)."""
-    try:
-        previous = json.loads((out / "summary.json").read_text())
-    except (OSError, ValueError):
-        raise SceneError(str(out), "nothing to resume: no readable summary.json") from None
-    opts.overrides = tuple((p, v) for p, v in previous.get("overrides", []))
-    return previous, previous["scene"]
-
-
-def _build(scene_path, opts: RunOptions, previous):
+def _build(scene_path, opts: RunOptions, header: dict | None):
     overrides = tuple(opts.overrides)
-    scene = scene_mod.build(scene_path, frames=opts.frames, overrides=overrides)
-    if previous is not None:
-        if previous.get("scene_sha256") != scene.sha256:
-            raise SceneError(str(scene_path), "the scene file changed since the run started; cannot resume")
-        scene = scene_mod.build(scene_path, frames=previous["frames_planned"], overrides=overrides)
+    if header is None:
+        return scene_mod.build(scene_path, frames=opts.frames, overrides=overrides)
+    scene = scene_mod.build(scene_path, frames=header["frames_planned"], overrides=overrides)
+    if header["scene_sha256"] != scene.sha256:
+        raise SceneError(str(scene_path), "the scene file changed since the run started; cannot resume")
     return scene
+
+
+def _resume_options(header: dict, opts: RunOptions) -> None:
+    """The original run's overrides and flags (--no-render, --video, --threads), unless
+    given again."""
+    ok = (isinstance(header.get("scene"), str) and isinstance(header.get("scene_sha256"), str)
+          and isinstance(header.get("frames_planned"), int) and isinstance(header.get("overrides", []), list))
+    if not ok:
+        raise SceneError(str(opts.out), "the journal's header is damaged; cannot resume (start again with --overwrite)")
+    opts.overrides = tuple((p, v) for p, v in header.get("overrides", []))
+    flags = header.get("flags") or {}
+    opts.render = flags.get("render") if opts.render is None else opts.render
+    opts.video = flags.get("video") if opts.video is None else opts.video
+    if opts.threads is None and isinstance(flags.get("threads"), int):
+        numba.set_num_threads(max(1, min(flags["threads"], numba.config.NUMBA_NUM_THREADS)))
 
 
 def _stable_step(scene, integrator, opts: RunOptions, warnings: list) -> float:
@@ -154,17 +92,42 @@ def _stable_step(scene, integrator, opts: RunOptions, warnings: list) -> float:
     return stable
 
 
-def _new_summary(scene_path, scene, stable, warnings, overrides) -> dict:
+def _header(scene_path, scene, stable, warnings, opts: RunOptions) -> dict:
     system = scene.system
     return {"scene": str(Path(scene_path).resolve()), "scene_sha256": scene.sha256, "hairsim": __version__,
             "numba": numba.__version__, "numpy": np.__version__, "integrator": scene.integrator, "dt": scene.dt,
             "fps": scene.fps, "frames_planned": scene.frames,
             "stable_dt_estimate": float(stable) if np.isfinite(stable) else None, "particles": int(system.state.n),
-            "written_particles": int(scene.layout.n_written), "frames": [], "status": "running",
-            "warnings": warnings, "overrides": [[p, v] for p, v in overrides]}
+            "written_particles": int(scene.layout.n_written), "warnings": warnings,
+            "overrides": [[p, v] for p, v in opts.overrides],
+            "flags": {"render": opts.render, "video": opts.video, "threads": opts.threads}}
 
 
-def _simulate(scene, integrator, writer, summary, start, stable, opts):
+@contextmanager
+def _commit_atomically():
+    """Hold SIGINT and SIGTERM back while a frame commits, so that an interrupt lands
+    between frames, never between a frame's journal line and its bookkeeping. Off the
+    main thread (a Dask worker) signals cannot be handled, and nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught, old = [], {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        old[sig] = signal.signal(sig, lambda signum, _frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+        if caught:
+            handler = old[caught[0]]
+            if callable(handler):
+                handler(caught[0], None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(caught[0])
+
+
+def _simulate(scene, integrator, writer: Writer, start, stable, opts):
     """Frames start+1 .. frames; returns (status, error)."""
     system = scene.system
     frame_dt = 1.0 / scene.fps
@@ -175,66 +138,125 @@ def _simulate(scene, integrator, writer, summary, start, stable, opts):
             wall = time.perf_counter() - t0
             strain = diagnose.max_strain(system)
             diagnose.check(system, k, scene.dt, stable if np.isfinite(stable) else None, strain,
-                           previous=summary["frames"][-1], frame_dt=frame_dt)
+                           previous=writer.journal.rows[-1], frame_dt=frame_dt)
             entry = _frame_entry(system, substeps, wall, strain)
             if not integrator.explicit:
                 cg, residual, capped, newton = system.stats
                 entry.update(cg_iterations=int(cg), solver_iterations=int(cg), newton_iterations=int(newton),
                              solver_residual=float(residual), capped_solves=int(capped))
-            summary["frames"].append(entry)
-            writer.frame(k, system.t)
-            writer.write("checkpoint.npz", _checkpoint(scene, k))
-            writer.save_summary(summary)
+            with _commit_atomically():
+                writer.commit(k, entry)
+                writer.refresh(force=False)
             if opts.progress:
                 opts.progress(k, scene.frames, system.t, substeps / wall if wall > 0 else 0.0)
     except SimulationDiverged as exc:
-        summary["diagnosis"] = str(exc)
+        writer.diagnosis = str(exc)
         return "diverged", exc
     except KeyboardInterrupt as exc:
         return "interrupted", exc
     return "completed", None
 
 
-def run(scene_path, opts: RunOptions) -> RunResult:
-    """Simulate a scene into ``opts.out`` (or continue one there with ``opts.resume``)."""
+def _open(scene_path, opts: RunOptions):
+    """(folder, journal or None, scene, saved checkpoint or None): the locked folder of
+    a fresh run (prepared) or of a resumed one (its journal verified and cut back to
+    the checkpoint). A bad scene is refused before the folder is touched."""
     out = Path(opts.out)
-    previous = None
-    if opts.resume:
-        previous, scene_path = _load_previous(out, opts)
-    scene = _build(scene_path, opts, previous)
-    _prepare_dir(out, opts)
+    if not opts.resume:
+        scene = _build(scene_path, opts, None)
+        check_output(scene, out, bool(scene.spec["output"]["render"] if opts.render is None else opts.render))
+        folder = RunFolder.open(out, create=True)
+        try:
+            record.prepare(folder, opts.overwrite)
+        except BaseException:
+            folder.close()
+            raise
+        return folder, None, scene, None
+    folder = RunFolder.open(out, create=False)
+    try:
+        journal = Journal.read(folder)
+        _resume_options(journal.header, opts)
+        scene = _build(journal.header["scene"], opts, journal.header)
+        folder.remove_stale_temps()
+        saved = record.resume_point(folder, journal)
+    except BaseException:
+        folder.close()
+        raise
+    return folder, journal, scene, saved
+
+
+def run(scene_path, opts: RunOptions) -> RunResult:
+    """Simulate a scene into ``opts.out`` (or continue one there with ``opts.resume``).
+    The folder stays locked until the render stage ends (``finish_render``) or, without
+    rendering, until this returns."""
+    folder, journal, scene, saved = _open(scene_path, opts)
+    try:
+        result = _run(folder, journal, scene, scene_path, saved, opts)
+    except BaseException:
+        folder.close()
+        raise
+    if not result.render:
+        folder.close()
+    return result
+
+
+def _run(folder, journal, scene, scene_path, saved, opts: RunOptions) -> RunResult:
     cfg_out = scene.spec["output"]
     render_on = cfg_out["render"] if opts.render is None else opts.render
-    writer = Writer(out, scene, cfg_out["mesh_series"], keep=bool(render_on) and not opts.resume)
     integrator = scene.make_integrator()
     warnings = []
-    stable = _stable_step(scene, integrator, opts, warnings)
-    summary = _new_summary(scene_path, scene, stable, warnings, tuple(opts.overrides))
-    start = 0
-    if previous is not None:
-        start = _restore(scene, np.load(out / "checkpoint.npz"))
-        summary["frames"] = previous["frames"][: start + 1]
-        writer.files = set(previous.get("files", []))
-        writer.pvd = [(f["t"], f"mesh/{output.frame_name(k, 'vtu')}") for k, f in enumerate(summary["frames"])]
+    if journal is None:
+        stable = _stable_step(scene, integrator, opts, warnings)
+        journal = Journal.start(folder, _header(scene_path, scene, stable, warnings, opts))
     else:
-        summary["frames"].append(_frame_entry(scene.system, 0, 0.0))
-        writer.frame(0, scene.system.t)
-        writer.write("checkpoint.npz", _checkpoint(scene, 0))
-    writer.save_summary(summary)
-    status, error = _simulate(scene, integrator, writer, summary, start, stable, opts)
-    summary["status"] = status if status != "completed" else "rendering" if render_on else "completed"
-    writer.save_summary(summary)
-    return RunResult(status, out, len(summary["frames"]), summary, error, warnings, scene,
+        warnings = list(journal.header.get("warnings", []))
+        stable = journal.header.get("stable_dt_estimate") or np.inf
+    writer = Writer(folder, journal, scene, cfg_out["mesh_series"], keep=bool(render_on) and saved is None)
+    try:
+        if saved is None:
+            with _commit_atomically():
+                writer.commit(0, _frame_entry(scene.system, 0, 0.0))
+            start = 0
+        else:
+            scene.system.restore(saved)
+            start = int(saved["frame"])
+            writer.extra.update({CHECKPOINT, JOURNAL})
+        writer.refresh()
+        status, error = _simulate(scene, integrator, writer, start, stable, opts)
+    except OutputError as exc:
+        status, error = "io_error", exc
+        writer.diagnosis = str(exc)
+    except KeyboardInterrupt as exc:
+        status, error = "interrupted", exc
+    writer.status = status if status != "completed" else "rendering" if render_on else "completed"
+    summary, error, status = _last_refresh(writer, error, status)
+    return RunResult(status, Path(opts.out), len(summary["frames"]), summary, error, warnings, scene,
                      bool(render_on) and status == "completed", opts.video or cfg_out["video"],
                      writer.frames if writer.keep else None, writer)
 
 
-def finish_render(result: RunResult, files, wall_s: float, status: str = "completed") -> None:
-    """Record the rendering stage's files and time in the run's summary."""
-    result.writer.files.update(files)
-    result.summary["totals_render_wall_s"] = wall_s
-    result.summary["status"] = result.status = status
-    result.writer.save_summary(result.summary)
+def _last_refresh(writer: Writer, error, status):
+    """Write the final summary; if even that fails, the run is an I/O error."""
+    try:
+        return writer.refresh(), error, status
+    except OutputError as exc:
+        writer.status, writer.diagnosis = "io_error", str(exc)
+        return writer.summary(), (error if status == "io_error" else exc), "io_error"
+
+
+def finish_render(result: RunResult, files, wall_s: float, status: str = "completed", error=None) -> None:
+    """Record the rendering stage's files, time and status in the run's summary, and
+    release the run folder."""
+    writer = result.writer
+    try:
+        writer.extra.update(files)
+        writer.render_wall_s = wall_s
+        writer.status = result.status = status
+        if error is not None:
+            writer.diagnosis = str(error)
+        result.summary, result.error, result.status = _last_refresh(writer, error or result.error, status)
+    finally:
+        writer.folder.close()
 
 
 def _frame_entry(system, substeps, wall, strain=None):
@@ -243,5 +265,6 @@ def _frame_entry(system, substeps, wall, strain=None):
     return {"t": float(s.t), "kinetic": system.kinetic_energy(), "potential": float(system.potential_energy()),
             "max_speed": float(speed.max()) if len(speed) else 0.0,
             "max_strain": float(diagnose.max_strain(system) if strain is None else strain),
+            "strains": diagnose.strains(system),
             "substeps": int(substeps), "cg_iterations": None, "solver_iterations": None, "newton_iterations": None,
             "solver_residual": None, "capped_solves": None, "wall_s": float(wall)}

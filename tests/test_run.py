@@ -152,21 +152,24 @@ def test_kill_minus_9_then_resume_is_bit_identical(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "hairsim", "run", str(path), "--out", str(cut), "--no-render",
                              "--quiet"], cwd=ROOT)
     deadline = time.time() + 300
-    while time.time() < deadline:
-        try:
-            if len(json.loads((cut / "summary.json").read_text())["frames"]) >= 8:
-                break
-        except (OSError, ValueError):
-            pass
+    while time.time() < deadline and committed(cut) < 8:
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    done = len(json.loads((cut / "summary.json").read_text())["frames"])
+    done = committed(cut)
     assert 8 <= done < 41
     r = hairsim("run", "--resume", cut, "--no-render", "--quiet")
     assert r.returncode == 0, r.stderr
     assert (cut / "mesh" / "frame_00040.vtu").read_bytes() == (full / "mesh" / "frame_00040.vtu").read_bytes()
     assert json.loads((cut / "summary.json").read_text())["status"] == "completed"
+
+
+def committed(out) -> int:
+    """Frames committed to a run folder's journal so far (its lines after the header)."""
+    try:
+        return max(0, (out / "journal.jsonl").read_bytes().count(b"\n") - 1)
+    except OSError:
+        return 0
 
 
 def test_info_reports_what_a_mesh_becomes(tmp_path):

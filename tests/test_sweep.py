@@ -163,7 +163,7 @@ def test_gather_writes_the_same_files_as_the_shared_folder(tmp_path):
         names = sorted(str(p.relative_to(a)) for p in a.rglob("*") if p.is_file())
         assert names == sorted(str(p.relative_to(b)) for p in b.rglob("*") if p.is_file())
         for name in names:
-            if name != "summary.json":  # holds wall times and the folder
+            if name not in ("summary.json", "journal.jsonl", ".hairsim.lock"):  # wall times, folder, pid
                 assert (a / name).read_bytes() == (b / name).read_bytes(), name
 
 

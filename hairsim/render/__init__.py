@@ -19,6 +19,7 @@ os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 from .. import collide as _collide  # noqa: E402
 from .. import output  # noqa: E402
+from ..errors import MeshError, OutputError  # noqa: E402
 from ..output import Frame  # noqa: E402
 
 
@@ -44,14 +45,22 @@ def load_series(out: Path) -> list:
 
     import meshio
 
-    pvd = (Path(out) / "sim.pvd").read_text()
+    try:
+        pvd = (Path(out) / "sim.pvd").read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MeshError(Path(out) / "sim.pvd", f"cannot read the mesh series: {exc}") from None
     frames = []
     for t, rel in re.findall(r'timestep="([^"]+)"[^>]*file="([^"]+)"', pvd):
-        mesh = meshio.read(Path(out) / rel)
+        path = Path(out) / rel
+        try:
+            mesh = meshio.read(path)
+            velocity = mesh.point_data["velocity"]
+        except (Exception, SystemExit):  # meshio calls sys.exit on some malformed files
+            raise MeshError(path, "is missing or not a hairsim frame (.vtu with a velocity array)") from None
         cells = {}
         for block in mesh.cells:
             cells[block.type] = np.concatenate([cells[block.type], block.data]) if block.type in cells else block.data
-        frames.append(Frame(float(t), mesh.points, mesh.point_data["velocity"], cells))
+        frames.append(Frame(float(t), mesh.points, velocity, cells))
     return frames
 
 
@@ -225,16 +234,22 @@ def write_video(path: Path, images, fps: float, kind: str) -> None:
         with writer:
             for img in images:
                 writer.append_data(img)
+        os.chmod(tmp, 0o666 & ~output.umask())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise OutputError(path, exc.strerror or str(exc)) from None
         raise
 
 
-def render_run(out: Path, scene, cfg_render, cfg_out, video: str, frames=None) -> list:
-    """Render DIR/frames/*.png and DIR/video.* from the run's frames; returns rel paths."""
+def render_run(out: Path, scene, cfg_render, cfg_out, video: str, frames=None, write=None) -> list:
+    """Render DIR/frames/*.png and DIR/video.* from the run's frames; returns rel paths.
+    ``write(rel, bytes)`` writes a file of the run folder (the locked folder's writer;
+    by default an atomic write under ``out``)."""
     out = Path(out)
+    write = write or (lambda rel, data: output.atomic_write(out / rel, data))
     frames = load_series(out) if frames is None else frames
     width, height = int(cfg_out["width"]), int(cfg_out["height"])
     if video == "mp4":
@@ -243,7 +258,7 @@ def render_run(out: Path, scene, cfg_render, cfg_out, video: str, frames=None) -
 
     def on_image(k, rgb):
         rel = f"frames/{output.frame_name(k, 'png')}"
-        output.atomic_write(out / rel, png_bytes(rgb))
+        write(rel, png_bytes(rgb))
         files.append(rel)
         if video != "none":
             images.append(rgb)

@@ -1,0 +1,153 @@
+"""What a run writes into its folder, frame by frame, and how a folder is prepared for
+a fresh run or checked for ``--resume``.
+
+Per frame (``Writer.commit``): the frame's mesh file, its journal line (the commit
+point, ``hairsim.journal``), then the checkpoint. ``summary.json`` and ``sim.pvd`` are
+derived from the journal and rewritten at most every ``REFRESH_S`` seconds while the
+run goes, and always when it stops.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+
+import numpy as np
+
+from . import output
+from .errors import SceneError
+from .journal import JOURNAL, Journal
+from .rundir import SUBDIRS, RunFolder
+
+CHECKPOINT = "checkpoint.npz"
+
+#: Derived files (summary.json, sim.pvd) are rebuilt from the journal at most this
+#: often while a run goes [s], and always when it stops: appending one journal line per
+#: frame keeps a long run's output O(frames), not O(frames^2).
+REFRESH_S = 1.0
+
+
+class Writer:
+    """Writes one run's files through its locked folder: per frame the mesh, the journal
+    line (the commit point), then the checkpoint; ``summary.json`` and ``sim.pvd`` are
+    rebuilt from the journal."""
+
+    def __init__(self, folder: RunFolder, journal: Journal, scene, enabled: bool, keep: bool):
+        self.folder, self.journal, self.scene, self.enabled, self.keep = folder, journal, scene, enabled, keep
+        self.extra = set()  # files besides the frames' (checkpoint, journal, pvd, renders)
+        self.frames = []  # in-memory frames for the renderer (when rendering is on)
+        self.status = "running"
+        self.diagnosis = None
+        self.render_wall_s = None
+        self._refreshed = -np.inf
+
+    def write(self, rel: str, data: bytes):
+        self.folder.write(rel, data)
+        self.extra.add(rel)
+
+    def summary(self) -> dict:
+        rows = self.journal.rows
+        summary = {**self.journal.header, "frames": rows, "status": self.status}
+        if self.diagnosis:
+            summary["diagnosis"] = self.diagnosis
+        summary["files"] = sorted(self.journal.files() | self.extra)
+        summary["totals"] = {"frames": len(rows), "substeps": sum(f["substeps"] for f in rows),
+                             "sim_wall_s": sum(f["wall_s"] for f in rows)}
+        if self.render_wall_s is not None:
+            summary["totals_render_wall_s"] = self.render_wall_s
+        return summary
+
+    def refresh(self, force: bool = True) -> dict:
+        """Rewrite summary.json (and sim.pvd) from the journal; returns the summary."""
+        summary = self.summary()
+        now = time.perf_counter()
+        if force or now - self._refreshed >= REFRESH_S:
+            if self.enabled:
+                entries = [(row["t"], rel) for row, files in zip(self.journal.rows, self.journal.frame_files)
+                           for rel in files if rel.endswith(".vtu")]
+                self.write("sim.pvd", output.pvd_bytes(entries))
+                summary["files"] = sorted(self.journal.files() | self.extra)
+            self.folder.write("summary.json", output.json_bytes(summary))
+            self._refreshed = now
+        return summary
+
+    def commit(self, k: int, row: dict) -> None:
+        """Frame k: its mesh file, its journal line, then the checkpoint."""
+        files = {}
+        sc = self.scene
+        idx = sc.output_indices()
+        s = sc.system.state
+        if self.keep:
+            self.frames.append(output.Frame(s.t, s.x[idx].copy(), s.v[idx].copy(), dict(sc.output_cells())))
+        if self.enabled:
+            rel = f"mesh/{output.frame_name(k, 'vtu')}"
+            files[rel] = output.vtu_bytes(s.x[idx], s.v[idx], sc.object_ids(), sc.output_cells())
+            self.folder.write(rel, files[rel])
+        self.journal.commit(k, row, files)
+        self.write(CHECKPOINT, output.npz_bytes(frame=k, **sc.system.save()))
+        self.extra.add(JOURNAL)
+
+
+
+def prepare(folder: RunFolder, overwrite: bool) -> None:
+    """A fresh run's folder: empty, or (with --overwrite) cleared of the previous run's
+    files only. Temporary files a killed process left are removed in any case."""
+    folder.remove_stale_temps()
+    if folder.is_empty():
+        return
+    if not overwrite:
+        raise SceneError(str(folder.path), "output folder exists and is not empty; use --overwrite (removes only "
+                                           "the files of the previous hairsim run) or --resume, or choose --out")
+    for rel in _previous_files(folder) | {"summary.json", CHECKPOINT, JOURNAL, "sim.pvd"}:
+        folder.remove(rel)
+    folder.remove_empty_subdirs()
+
+
+def _previous_files(folder: RunFolder) -> set[str]:
+    """What the previous run wrote, from its summary's ``files`` and its journal (either
+    may be damaged: only well-formed run-folder paths are taken)."""
+    names = set()
+    try:
+        files = json.loads(folder.read("summary.json") or b"{}").get("files", [])
+        names.update(f for f in files if isinstance(f, str)) if isinstance(files, list) else None
+    except (ValueError, AttributeError):
+        pass
+    for line in (folder.read(JOURNAL) or b"").split(b"\n"):
+        try:
+            names.update(f for f in json.loads(line).get("files", {}) if isinstance(f, str))
+        except (ValueError, AttributeError):
+            pass
+    return {n for n in names if _run_path(n)}
+
+
+def _run_path(rel: str) -> bool:
+    parts = rel.split("/")
+    return 1 <= len(parts) <= 2 and all(p not in ("", ".", "..") for p in parts) and (len(parts) == 1 or
+                                                                                       parts[0] in SUBDIRS)
+
+
+def _load_checkpoint(folder: RunFolder) -> dict:
+    data = folder.read(CHECKPOINT)
+    where = str(folder.path / CHECKPOINT)
+    if data is None:
+        raise SceneError(where, "nothing to resume: no checkpoint from a previous run")
+    try:
+        with np.load(io.BytesIO(data)) as ck:
+            saved = {k: ck[k] for k in ck.files}
+        int(saved["frame"]), float(saved["t"])
+    except Exception:  # a damaged zip, a missing array: numpy and zipfile raise many kinds
+        raise SceneError(where, "the checkpoint is damaged; cannot resume (start again with --overwrite)") from None
+    return saved
+
+
+def resume_point(folder: RunFolder, journal: Journal) -> dict:
+    """The checkpoint, checked against the journal, which is cut back to its frame."""
+    saved = _load_checkpoint(folder)
+    frame, last = int(saved["frame"]), len(journal.rows) - 1
+    if frame not in (last, last - 1) or journal.rows[frame].get("t") != float(saved["t"]):
+        raise SceneError(str(folder.path / CHECKPOINT), f"the checkpoint (frame {frame}) does not match the journal "
+                                                        f"(frames 0..{last}); the folder was modified")
+    journal.rewind(frame)
+    journal.verify()
+    return saved
