@@ -3,16 +3,9 @@
 Witkin's particle dynamics (a State, force objects, and a System behind the solver
 interface dim / get_state / set_state / derivative), with njit kernels.
 
-``State`` and ``System`` load on first use, so that ``hairsim --help`` (and an
-interrupt while the command line starts) does not wait for numba.
+``State``, ``System`` and ``__version__`` load on first use, so that the command line
+starts at once (and an interrupt while it starts is handled by it, not by an import).
 """
-
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("hairsim")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0+unknown"
 
 __all__ = ["State", "System", "__version__"]
 
@@ -26,4 +19,11 @@ def __getattr__(name):
         from .system import System
 
         return System
+    if name == "__version__":
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            return version("hairsim")
+        except PackageNotFoundError:  # running from a source tree without installation
+            return "0+unknown"
     raise AttributeError(f"module 'hairsim' has no attribute {name!r}")

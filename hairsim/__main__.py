@@ -1,5 +1,9 @@
+import signal
 import sys
 
-from .cli import main
+# Until the command line's own handlers are in place, Ctrl-C ends quietly with 130.
+signal.signal(signal.SIGINT, lambda signum, frame: sys.exit(130))
+
+from .cli import main  # noqa: E402
 
 sys.exit(main())

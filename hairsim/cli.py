@@ -15,9 +15,7 @@ import json
 import os
 import signal
 import sys
-import tempfile
 import time
-import traceback
 from pathlib import Path
 
 from .errors import HairsimError, MeshError, OutputError, SceneError, SimulationDiverged, Terminated
@@ -219,8 +217,6 @@ def _cmd_sweep(args) -> int:
             if not args.quiet:
                 print(f"run {row['id']}: {row['status']} ({done}/{total})", flush=True)
             return
-        import time
-
         start[0] = start[0] or time.perf_counter() - 1e-9
         rate = done / (time.perf_counter() - start[0]) * 60
         bar.update(task, completed=done, total=total, rate=f"{rate:.1f} runs/min")
@@ -349,6 +345,9 @@ def _terminate(signum, frame):
 def _internal_error(exc: BaseException, args) -> int:
     """One line, and the traceback in a log: ``DIR/hairsim-error.log`` in the run folder
     when there is one, else in the temporary folder."""
+    import tempfile
+    import traceback
+
     out = getattr(args, "out", None) or getattr(args, "dir", None)
     logs = [Path(out) / "hairsim-error.log"] if out and Path(out).is_dir() and not Path(out).is_symlink() else []
     logs.append(Path(tempfile.gettempdir()) / f"hairsim-error-{os.getpid()}-{int(time.time())}.log")
@@ -364,12 +363,13 @@ def _internal_error(exc: BaseException, args) -> int:
 
 
 def main(argv=None) -> int:
-    try:
-        signal.signal(signal.SIGTERM, _terminate)
-    except ValueError:  # not the main thread: signals are not ours to handle
-        pass
     args = None
     try:
+        try:
+            signal.signal(signal.SIGTERM, _terminate)
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+        except ValueError:  # not the main thread: signals are not ours to handle
+            pass
         args = build_parser().parse_args(argv)
         return args.func(args)
     except (MeshError, SceneError, ValueError) as exc:

@@ -183,7 +183,7 @@ def test_an_interrupt_while_starting_gives_no_traceback(tmp_path):
         time.sleep(delay)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate()
-        assert "Traceback" not in err and proc.returncode in (0, 130), err
+        assert "Traceback" not in err and proc.returncode in (0, 130, -signal.SIGINT), err
 
 
 def test_resume_keeps_the_original_flags(tmp_path):

@@ -8,6 +8,7 @@ automatic camera frames the whole scene over all frames.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import tempfile
@@ -53,7 +54,8 @@ def load_series(out: Path) -> list:
     for t, rel in re.findall(r'timestep="([^"]+)"[^>]*file="([^"]+)"', pvd):
         path = Path(out) / rel
         try:
-            mesh = meshio.read(path)
+            with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+                mesh = meshio.read(path)  # meshio prints its own complaint before sys.exit
             velocity = mesh.point_data["velocity"]
         except (Exception, SystemExit):  # meshio calls sys.exit on some malformed files
             raise MeshError(path, "is missing or not a hairsim frame (.vtu with a velocity array)") from None
