@@ -37,6 +37,14 @@ def _set_threads(n):
         numba.set_num_threads(n)
 
 
+def _kernels_cold() -> bool:
+    """No kernel of this version of hairsim is in the cache yet (``hairsim._jit``)."""
+    from . import _jit  # sets numba's cache folder
+
+    folder = _jit.numba.config.CACHE_DIR
+    return not (os.path.isdir(folder) and any(name.endswith(".nbi") for name in os.listdir(folder)))
+
+
 class _Progress:
     """A rich progress bar (frame, simulated time, substeps/s, ETA) on terminals."""
 
@@ -78,6 +86,9 @@ def _cmd_run(args) -> int:
     if args.frames is not None and args.frames < 1:
         raise SceneError("--frames", f"must be >= 1, got {args.frames}")
     _set_threads(args.threads)
+    if not args.quiet and _kernels_cold():
+        print("hairsim: compiling kernels, first run only (a few minutes; later runs start in seconds)",
+              file=sys.stderr, flush=True)
     progress = _Progress(not args.quiet and sys.stdout.isatty())
     warn = (lambda text: print(f"hairsim: warning: {text}", file=sys.stderr)) if not args.quiet else None
     try:
@@ -265,77 +276,10 @@ def _cmd_play(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hairsim", description="Mass-spring hair, cloth and soft volumes.",
-                                     epilog="Exit codes: 0 ok, 1 internal error, 2 bad input or unusable "
-                                            "output folder, 3 diverged, 4 I/O error during the run, 130 interrupted, "
-                                            "143 terminated (sweep: 1 when some runs failed).")
-    sub = parser.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="run a TOML scene: frames, video, mesh series and summary")
-    run.add_argument("scene", nargs="?", help="the scene file (omit with --resume DIR)")
-    run.add_argument("--out", help="output folder (default out/<scene stem>)")
-    run.add_argument("--frames", type=int, help="number of frames after frame 0 (overrides the scene)")
-    run.add_argument("--no-render", action="store_true", help="write no PNG frames and no video")
-    run.add_argument("--video", choices=("mp4", "gif", "none"), help="video format (overrides the scene)")
-    run.add_argument("--threads", type=int, help="numba threads (results are identical at any count)")
-    run.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
-    run.add_argument("--overwrite", action="store_true", help="replace the files of a previous run in --out")
-    run.add_argument("--resume", action="store_true", help="continue the run in DIR from its last frame")
-    run.add_argument("--set", action="append", metavar="PATH=VALUE",
-                     help="set a scene key, e.g. simulation.dt=1e-4 or object.hair.bending_stiffness=2e-8 (repeatable)")
-    run.set_defaults(func=_cmd_run)
-    check = sub.add_parser("check", help="validate a scene and build every object; print counts and dt advice")
-    check.add_argument("scene")
-    check.add_argument("--set", action="append", metavar="PATH=VALUE", help="set a scene key (as for run)")
-    check.set_defaults(func=_cmd_check)
-    info = sub.add_parser("info", help="what a mesh file converts to")
-    info.add_argument("mesh")
-    info.set_defaults(func=_cmd_info)
-    render = sub.add_parser("render", help="re-render frames and video from a saved run folder")
-    render.add_argument("dir")
-    render.add_argument("--video", choices=("mp4", "gif", "none"))
-    render.set_defaults(func=_cmd_render)
-    sw = sub.add_parser("sweep", help="run a scene over a grid or random sample of parameters on Dask",
-                        description="Each run is `hairsim run SCENE --set PATH=VALUE ...` in DIR/runs/<id>/; the table "
-                        "is DIR/sweep.json and DIR/sweep.csv. Runs on a LocalCluster with one single-threaded worker "
-                        "per core, or on --scheduler. See docs/sweeps.md.")
-    sw.add_argument("scene")
-    sw.add_argument("--out", help="sweep folder (default out/<scene stem>-sweep)")
-    sw.add_argument("--param", action="append", metavar="PATH=VALUES",
-                    help="a swept key: PATH=v1,v2,... or PATH=LO:HI:lin|log:COUNT (repeatable; several form a grid)")
-    sw.add_argument("--samples", type=int, help="draw N random runs from the ranges instead of the grid")
-    sw.add_argument("--seed", type=int, default=0, help="seed of --samples (default 0)")
-    where = sw.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
-    where.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://host:8786")
-    sw.add_argument("--gather", action="store_true",
-                    help="workers send each run's files back and this process writes them (no shared filesystem)")
-    sw.add_argument("--resume", action="store_true", help="finish a sweep in --out: skip runs already completed")
-    sw.add_argument("--no-render", action="store_true", help="write no PNG frames and no video in the runs")
-    sw.add_argument("--quiet", action="store_true", help="no progress and no summary line")
-    sw.set_defaults(func=_cmd_sweep)
-    from .interact import GESTURES, KEYS
+    from .parser import build_parser as build
 
-    play = sub.add_parser("play", help="play a scene live, or build a mass-spring toy with the mouse",
-                          formatter_class=argparse.RawDescriptionHelpFormatter,
-                          description="A window that runs the simulation in real time (needs a display).\n\nMouse:\n"
-                          + "\n".join(f"  {g}" for g in GESTURES)
-                          + "\n  right button: rotate (not in 2-D); middle: pan; wheel: zoom\n\nKeys:\n"
-                          + "\n".join(f"  {k:6s} {v}" for k, v in KEYS.items())
-                          + "\n\nWithout SCENE it opens an empty 2-D canvas.")
-    play.add_argument("scene", nargs="?", help="a scene file (default: an empty 2-D canvas)")
-    play.add_argument("--2d", dest="two_d", action="store_true", help="keep everything in the x-z plane, camera along y")
-    play.add_argument("--record", metavar="EVENTS.toml",
-                      help="write the session as a scene with [[event]] tables, for hairsim run to replay")
-    play.add_argument("--width", type=int, default=1000)
-    play.add_argument("--height", type=int, default=700)
-    play.add_argument("--frames", type=int, help="quit after this many display frames (scripted demos, tests)")
-    play.add_argument("--screenshot", metavar="PNG", help="save the window to PNG when it quits")
-    play.set_defaults(func=_cmd_play)
-    demo = sub.add_parser("demo", help="the built-in hanging-chain demo: a per-frame table")
-    demo.add_argument("--frames", type=int, default=60, help="frames to simulate at 30 fps (default 60)")
-    demo.add_argument("--integrator", default="symplectic_euler", help="integrator name (default symplectic_euler)")
-    demo.set_defaults(func=_cmd_demo)
-    return parser
+    return build({"run": _cmd_run, "check": _cmd_check, "info": _cmd_info, "render": _cmd_render,
+                  "sweep": _cmd_sweep, "play": _cmd_play, "demo": _cmd_demo})
 
 
 def _terminate(signum, frame):

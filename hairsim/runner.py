@@ -25,6 +25,7 @@ from .record import CHECKPOINT, Writer
 from .rundir import RunFolder
 from .scene.limits import check_output
 from .stability import estimate_dt
+from .threads import ThreadPolicy
 
 
 @dataclass
@@ -78,7 +79,8 @@ def _resume_options(header: dict, opts: RunOptions) -> None:
     opts.render = flags.get("render") if opts.render is None else opts.render
     opts.video = flags.get("video") if opts.video is None else opts.video
     if opts.threads is None and isinstance(flags.get("threads"), int):
-        numba.set_num_threads(max(1, min(flags["threads"], numba.config.NUMBA_NUM_THREADS)))
+        opts.threads = max(1, min(flags["threads"], numba.config.NUMBA_NUM_THREADS))
+        numba.set_num_threads(opts.threads)
 
 
 def _stable_step(scene, integrator, opts: RunOptions, warnings: list) -> float:
@@ -131,6 +133,7 @@ def _simulate(scene, integrator, writer: Writer, start, stable, opts):
     """Frames start+1 .. frames; returns (status, error)."""
     system = scene.system
     frame_dt = 1.0 / scene.fps
+    threads = ThreadPolicy(opts.threads)
     try:
         for k in range(start + 1, scene.frames + 1):
             t0 = time.perf_counter()
@@ -147,6 +150,7 @@ def _simulate(scene, integrator, writer: Writer, start, stable, opts):
             with _commit_atomically():
                 writer.commit(k, entry)
                 writer.refresh(force=False)
+            threads.update()
             if opts.progress:
                 opts.progress(k, scene.frames, system.t, substeps / wall if wall > 0 else 0.0)
     except SimulationDiverged as exc:
