@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import io
 import itertools
+import math
 import json
 import os
 import shutil
@@ -37,6 +38,7 @@ from .gather import replace_dir, write_gathered
 from .scene.overrides import check_path, coerce, parse_value
 
 RANGE_KINDS = ("lin", "log")
+MAX_RUNS = 100_000  # runs of one sweep (its table and futures live in memory)
 MAX_RETRIES = 2  # a run whose worker dies is retried elsewhere up to this many times
 FIGURES = ("final_energy", "max_strain", "max_speed", "sim_wall_s", "wall_s")
 
@@ -103,12 +105,13 @@ def parse_param(text: str) -> Param:
         lo, hi = parse_value(parts[0]), parse_value(parts[1])
         kind = parts[2] if len(parts) == 4 else "lin"
         count = parse_value(parts[-1])
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (lo, hi)):
-            raise SceneError(where, f"'{path}': range ends must be numbers, got {parts[0]!r} and {parts[1]!r}")
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in (lo, hi)):
+            raise SceneError(where, f"'{path}': range ends must be finite numbers, got {parts[0]!r} and {parts[1]!r}")
         if kind not in RANGE_KINDS:
             raise SceneError(where, f"'{path}': range kind must be lin or log, got {kind!r}")
-        if not isinstance(count, int) or isinstance(count, bool) or count < 1:
-            raise SceneError(where, f"'{path}': range count must be an integer >= 1, got {parts[-1]!r}")
+        if not isinstance(count, int) or isinstance(count, bool) or not 1 <= count <= MAX_RUNS:
+            raise SceneError(where, f"'{path}': range count must be an integer from 1 to {MAX_RUNS:,}, "
+                                    f"got {parts[-1]!r}")
         if kind == "log" and (lo <= 0 or hi <= 0):
             raise SceneError(where, f"'{path}': a log range needs positive ends, got {lo} and {hi}")
         return Param(path, lo=float(lo), hi=float(hi), kind=kind, count=count)
@@ -121,10 +124,13 @@ def parse_param(text: str) -> Param:
 def plan(params: list[Param], samples: int | None = None, seed: int = 0) -> list[dict]:
     """The runs: a list of {path: value}, the grid in row-major order or ``samples`` draws."""
     if samples is not None:
-        if samples < 1:
-            raise SceneError("--samples", f"must be >= 1, got {samples}")
+        if not 1 <= samples <= MAX_RUNS:
+            raise SceneError("--samples", f"must be from 1 to {MAX_RUNS:,}, got {samples}")
         rng = np.random.default_rng(seed)
         return [{p.path: p.draw(rng) for p in params} for _ in range(samples)]
+    total = math.prod(p.count if p.values is None else len(p.values) for p in params)
+    if total > MAX_RUNS:
+        raise SceneError("--param", f"the grid has {total:,} runs; at most {MAX_RUNS:,} (fewer values, or --samples)")
     grids = [p.grid() for p in params]
     return [dict(zip([p.path for p in params], combo)) for combo in itertools.product(*grids)]
 

@@ -53,6 +53,17 @@ def test_param_parsing_and_plans():
             parse_param(bad)
 
 
+def test_sweep_sizes_and_range_ends_are_bounded_before_anything_runs():
+    for bad in ("simulation.dt=nan:1e-3:3", "simulation.dt=1e-5:inf:log:3", "simulation.dt=1e-5:1e-3:lin:1000000"):
+        with pytest.raises(SceneError, match="finite|from 1 to"):
+            parse_param(bad)
+    wide = [parse_param(f"object.a.{k}=1:2:lin:100") for k in ("ks", "kd", "damping")]  # 10^6 runs
+    with pytest.raises(SceneError, match="1,000,000 runs"):
+        plan(wide)
+    with pytest.raises(SceneError, match="--samples"):
+        plan(wide[:1], samples=10**8)
+
+
 def test_six_runs_on_two_workers_match_standalone_runs_byte_for_byte(tmp_path):
     from hairsim.runner import RunOptions, run
 
