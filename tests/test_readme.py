@@ -15,3 +15,19 @@ def test_readme_example_runs(capsys):
     for block in blocks:
         exec(compile(block, "README.md", "exec"), {})
     assert "[" in capsys.readouterr().out
+
+
+def test_readme_quick_start_runs_as_written():
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text()
+    block = re.search(r"<!-- quickstart.*?-->\n```sh\n(.*?)```", text, re.S)
+    assert block, "the README lost its quick start"
+    lines = [ln for ln in block.group(1).splitlines() if ln.strip()]
+    assert lines[0] == "make demo" and any(ln.startswith(".venv/bin/hairsim run") for ln in lines)
+    for line in lines:
+        r = subprocess.run(line, shell=True, cwd=root, capture_output=True, text=True, timeout=1800)
+        assert r.returncode == 0, (line, r.stdout[-2000:], r.stderr[-2000:])
+    assert (root / "out" / "demo" / "video.mp4").stat().st_size > 10_000
+    assert (root / "out" / "chain" / "mesh" / "frame_00030.vtu").exists()
