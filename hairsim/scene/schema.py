@@ -248,6 +248,9 @@ OUTPUT = {
     "mesh_series": Key(bool, True, "", "write DIR/mesh/frame_NNNNN.vtu and DIR/sim.pvd"),
     "render": Key(bool, True, "", "render DIR/frames/frame_NNNNN.png"),
     "video": Key(str, "mp4", "", "video of the frames", choices=("mp4", "gif", "none")),
+    "usd": Key(bool, False, "", "write DIR/sim.usdc after the run: the objects (hair as linear BasisCurves, cloth "
+               "and volume surfaces as Meshes, particles as Points) and colliders, one time sample per frame, for "
+               "Blender, Houdini or usdview (also: hairsim export DIR)"),
     "width": Key(int, 800, "px", f"frame width (even numbers for mp4; at most {limits.MAX_PIXELS})", pixels),
     "height": Key(int, 600, "px", f"frame height (at most {limits.MAX_PIXELS})", pixels),
 }
