@@ -197,6 +197,13 @@ def _cmd_render(args) -> int:
     return EXIT_OK
 
 
+def _cmd_export(args) -> int:
+    from .usd import export_folder
+
+    print(f"wrote {export_folder(Path(args.dir), args.usd)}")
+    return EXIT_OK
+
+
 def _cmd_demo(args) -> int:
     from .demo import run_demo
 
@@ -279,7 +286,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .parser import build_parser as build
 
     return build({"run": _cmd_run, "check": _cmd_check, "info": _cmd_info, "render": _cmd_render,
-                  "sweep": _cmd_sweep, "play": _cmd_play, "demo": _cmd_demo})
+                  "sweep": _cmd_sweep, "play": _cmd_play, "demo": _cmd_demo, "export": _cmd_export})
 
 
 def _terminate(signum, frame):

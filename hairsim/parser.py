@@ -37,6 +37,10 @@ def build_parser(handlers: dict) -> argparse.ArgumentParser:
     render.add_argument("dir")
     render.add_argument("--video", choices=("mp4", "gif", "none"))
     render.set_defaults(func=handlers["render"])
+    export = sub.add_parser("export", help="write a saved run as USD (objects and colliders, a time sample per frame)")
+    export.add_argument("dir")
+    export.add_argument("--usd", metavar="FILE", help="the USD file (.usdc, .usd or .usda; default DIR/sim.usdc)")
+    export.set_defaults(func=handlers["export"])
     sw = sub.add_parser("sweep", help="run a scene over a grid or random sample of parameters on Dask",
                         description="Each run is `hairsim run SCENE --set PATH=VALUE ...` in DIR/runs/<id>/; the table "
                         "is DIR/sweep.json and DIR/sweep.csv. Runs on a LocalCluster with one single-threaded worker "

@@ -1,5 +1,6 @@
 """A run as the command line and the sweeps do it: simulate (``runner``), then render the
-frames and the video (``render``) when the run completed and rendering is on."""
+frames and the video (``render``) when the run completed and rendering is on, and write
+DIR/sim.usdc (``usd``) when ``[output] usd`` is on."""
 
 from __future__ import annotations
 
@@ -11,21 +12,29 @@ from .errors import OutputError
 
 def run_and_render(scene_path, opts: runner.RunOptions) -> runner.RunResult:
     result = runner.run(scene_path, opts)
-    if not result.render:
+    if not (result.render or result.usd):
         return result
-    status, files, error = "failed", [], None
+    status, files, error, render_s = "failed", [], None, None
     t0 = time.perf_counter()
     try:
-        from . import render
+        if result.render:
+            from . import render
 
-        cfg = result.scene.spec
-        files = render.render_run(result.out, result.scene, cfg["render"], cfg["output"], result.video,
-                                  frames=result.frames, write=result.writer.write)
+            cfg = result.scene.spec
+            files = render.render_run(result.out, result.scene, cfg["render"], cfg["output"], result.video,
+                                      frames=result.frames, write=result.writer.write)
+            render_s = time.perf_counter() - t0
+        if result.usd:  # DIR/sim.usdc ([output] usd), with the folder still locked
+            from . import usd
+
+            files = files + usd.export_run(result.out, result.scene, result.frames, write=result.writer.write)
         status = "completed"
     except KeyboardInterrupt as exc:
         status, error = "interrupted", exc
     except OutputError as exc:
         status, error = "io_error", exc
     finally:
-        runner.finish_render(result, files, time.perf_counter() - t0, status, error)
+        if result.render and render_s is None:
+            render_s = time.perf_counter() - t0
+        runner.finish_render(result, files, render_s, status, error)
     return result

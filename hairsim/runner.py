@@ -55,6 +55,7 @@ class RunResult:
     video: str = "none"
     frames: list = None  # output.Frame of every frame, when kept in memory for the renderer
     writer: object = None  # the run's Writer (what the render stage adds its files to)
+    usd: bool = False  # the run asked for DIR/sim.usdc ([output] usd) and completed (hairsim.usd)
 
 
 def _build(scene_path, opts: RunOptions, header: dict | None):
@@ -191,15 +192,15 @@ def _open(scene_path, opts: RunOptions):
 
 def run(scene_path, opts: RunOptions) -> RunResult:
     """Simulate a scene into ``opts.out`` (or continue one there with ``opts.resume``).
-    The folder stays locked until the render stage ends (``finish_render``) or, without
-    rendering, until this returns."""
+    The folder stays locked until the render and USD stages end (``finish_render``) or,
+    without them, until this returns."""
     folder, journal, scene, saved = _open(scene_path, opts)
     try:
         result = _run(folder, journal, scene, scene_path, saved, opts)
     except BaseException:
         folder.close()
         raise
-    if not result.render:
+    if not (result.render or result.usd):
         folder.close()
     return result
 
@@ -215,7 +216,8 @@ def _run(folder, journal, scene, scene_path, saved, opts: RunOptions) -> RunResu
     else:
         warnings = list(journal.header.get("warnings", []))
         stable = journal.header.get("stable_dt_estimate") or np.inf
-    writer = Writer(folder, journal, scene, cfg_out["mesh_series"], keep=bool(render_on) and saved is None)
+    writer = Writer(folder, journal, scene, cfg_out["mesh_series"],
+                    keep=bool(render_on or cfg_out["usd"]) and saved is None)
     try:
         if saved is None:
             with _commit_atomically():
@@ -236,7 +238,7 @@ def _run(folder, journal, scene, scene_path, saved, opts: RunOptions) -> RunResu
     summary, error, status = _last_refresh(writer, error, status)
     return RunResult(status, Path(opts.out), len(summary["frames"]), summary, error, warnings, scene,
                      bool(render_on) and status == "completed", opts.video or cfg_out["video"],
-                     writer.frames if writer.keep else None, writer)
+                     writer.frames if writer.keep else None, writer, bool(cfg_out["usd"]) and status == "completed")
 
 
 def _last_refresh(writer: Writer, error, status):
@@ -248,9 +250,9 @@ def _last_refresh(writer: Writer, error, status):
         return writer.summary(), (error if status == "io_error" else exc), "io_error"
 
 
-def finish_render(result: RunResult, files, wall_s: float, status: str = "completed", error=None) -> None:
-    """Record the rendering stage's files, time and status in the run's summary, and
-    release the run folder."""
+def finish_render(result: RunResult, files, wall_s: float | None, status: str = "completed", error=None) -> None:
+    """Record the rendering (and USD) stage's files, render time [s] (None: no rendering)
+    and status in the run's summary, and release the run folder."""
     writer = result.writer
     try:
         writer.extra.update(files)
