@@ -253,6 +253,10 @@ OUTPUT = {
                "Blender, Houdini or usdview (also: hairsim export DIR)"),
     "width": Key(int, 800, "px", f"frame width (even numbers for mp4; at most {limits.MAX_PIXELS})", pixels),
     "height": Key(int, 600, "px", f"frame height (at most {limits.MAX_PIXELS})", pixels),
+    "report": Key(bool, True, "", "write DIR/report.html when the run completes or diverges: one self-contained "
+                  "page (no network) with the video, plots over time of energy, strain, speed, substeps and solver "
+                  "iterations, the scene text and the versions (sweep runs write none; `hairsim report DIR` writes one "
+                  "for any saved run)"),
 }
 
 RENDER = {
