@@ -94,7 +94,7 @@ def _cmd_run(args) -> int:
     try:
         result = run(args.scene, RunOptions(out, args.frames, False if args.no_render else None, args.video,
                                             args.overwrite, args.resume, progress, warn, _overrides(args),
-                                            args.threads))
+                                            args.threads, report=True))
     finally:
         progress.close()
     if result.status == "io_error":
@@ -204,6 +204,17 @@ def _cmd_export(args) -> int:
     return EXIT_OK
 
 
+def _cmd_report(args) -> int:
+    from .report import write
+    from .rundir import RunFolder
+
+    out = Path(args.dir)
+    with RunFolder.open(out, create=False) as folder:
+        rel = write(folder)
+    print(f"wrote {out / rel}")
+    return EXIT_OK
+
+
 def _cmd_demo(args) -> int:
     from .demo import run_demo
 
@@ -286,7 +297,8 @@ def build_parser() -> argparse.ArgumentParser:
     from .parser import build_parser as build
 
     return build({"run": _cmd_run, "check": _cmd_check, "info": _cmd_info, "render": _cmd_render,
-                  "sweep": _cmd_sweep, "play": _cmd_play, "demo": _cmd_demo, "export": _cmd_export})
+                  "sweep": _cmd_sweep, "play": _cmd_play, "demo": _cmd_demo, "export": _cmd_export,
+                  "report": _cmd_report})
 
 
 def _terminate(signum, frame):

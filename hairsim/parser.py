@@ -41,6 +41,10 @@ def build_parser(handlers: dict) -> argparse.ArgumentParser:
     export.add_argument("dir")
     export.add_argument("--usd", metavar="FILE", help="the USD file (.usdc, .usd or .usda; default DIR/sim.usdc)")
     export.set_defaults(func=handlers["export"])
+    report = sub.add_parser("report", help="write DIR/report.html: video, plots over time, scene and versions in "
+                                           "one self-contained page")
+    report.add_argument("dir")
+    report.set_defaults(func=handlers["report"])
     sw = sub.add_parser("sweep", help="run a scene over a grid or random sample of parameters on Dask",
                         description="Each run is `hairsim run SCENE --set PATH=VALUE ...` in DIR/runs/<id>/; the table "
                         "is DIR/sweep.json and DIR/sweep.csv. Runs on a LocalCluster with one single-threaded worker "

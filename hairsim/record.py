@@ -99,7 +99,7 @@ def prepare(folder: RunFolder, overwrite: bool) -> None:
     if not overwrite:
         raise SceneError(str(folder.path), "output folder exists and is not empty; use --overwrite (removes only "
                                            "the files of the previous hairsim run) or --resume, or choose --out")
-    for rel in _previous_files(folder) | {"summary.json", CHECKPOINT, JOURNAL, "sim.pvd"}:
+    for rel in _previous_files(folder) | {"summary.json", CHECKPOINT, JOURNAL, "sim.pvd", "report.html"}:
         folder.remove(rel)
     folder.remove_empty_subdirs()
 

@@ -6,6 +6,7 @@ frames in memory for it when asked."""
 
 from __future__ import annotations
 
+import platform
 import signal
 import threading
 import time
@@ -40,6 +41,7 @@ class RunOptions:
     warn: object = None  # callable(text) for pre-run warnings
     overrides: tuple = ()  # ((path, value), ...): scene keys set on top of the file (hairsim run --set)
     threads: int | None = None  # recorded with the run, so that --resume keeps it
+    report: bool = False  # the pipeline's report stage, as [output] report says (hairsim run; sweeps: off)
 
 
 @dataclass
@@ -56,6 +58,7 @@ class RunResult:
     frames: list = None  # output.Frame of every frame, when kept in memory for the renderer
     writer: object = None  # the run's Writer (what the render stage adds its files to)
     usd: bool = False  # the run asked for DIR/sim.usdc ([output] usd) and completed (hairsim.usd)
+    report: bool = False  # DIR/report.html is due (opts.report, [output] report, completed or diverged)
 
 
 def _build(scene_path, opts: RunOptions, header: dict | None):
@@ -98,7 +101,8 @@ def _stable_step(scene, integrator, opts: RunOptions, warnings: list) -> float:
 def _header(scene_path, scene, stable, warnings, opts: RunOptions) -> dict:
     system = scene.system
     return {"scene": str(Path(scene_path).resolve()), "scene_sha256": scene.sha256, "hairsim": __version__,
-            "numba": numba.__version__, "numpy": np.__version__, "integrator": scene.integrator, "dt": scene.dt,
+            "numba": numba.__version__, "numpy": np.__version__,
+            "python": platform.python_version(), "integrator": scene.integrator, "dt": scene.dt,
             "fps": scene.fps, "frames_planned": scene.frames,
             "stable_dt_estimate": float(stable) if np.isfinite(stable) else None, "particles": int(system.state.n),
             "written_particles": int(scene.layout.n_written), "warnings": warnings,
@@ -192,15 +196,18 @@ def _open(scene_path, opts: RunOptions):
 
 def run(scene_path, opts: RunOptions) -> RunResult:
     """Simulate a scene into ``opts.out`` (or continue one there with ``opts.resume``).
-    The folder stays locked until the render and USD stages end (``finish_render``) or,
-    without them, until this returns."""
+    The folder stays locked until the render and USD stages end (``finish_render``) and
+    the report stage with ``opts.report`` (``finish_report``), or, without them, until
+    this returns."""
     folder, journal, scene, saved = _open(scene_path, opts)
     try:
         result = _run(folder, journal, scene, scene_path, saved, opts)
     except BaseException:
         folder.close()
         raise
-    if not (result.render or result.usd):
+    result.report = opts.report and bool(scene.spec["output"]["report"]) and result.status in ("completed",
+                                                                                                 "diverged")
+    if not (result.render or result.usd or result.report):
         folder.close()
     return result
 
@@ -260,6 +267,21 @@ def finish_render(result: RunResult, files, wall_s: float | None, status: str = 
         writer.status = result.status = status
         if error is not None:
             writer.diagnosis = str(error)
+        result.summary, result.error, result.status = _last_refresh(writer, error or result.error, status)
+    finally:
+        if not (result.report and status == "completed"):  # else the report stage releases it
+            writer.folder.close()
+
+
+def finish_report(result: RunResult, files, status: str, error=None) -> None:
+    """Record the report stage's file (and, if it was interrupted or failed, that) in the
+    run's summary, and release the run folder."""
+    writer = result.writer
+    try:
+        writer.extra.update(files)
+        if status != result.status:
+            writer.status = status
+            writer.diagnosis = str(error) if error is not None else writer.diagnosis
         result.summary, result.error, result.status = _last_refresh(writer, error or result.error, status)
     finally:
         writer.folder.close()
