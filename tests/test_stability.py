@@ -134,7 +134,7 @@ nail = [0]
 
 
 @pytest.mark.parametrize("text, line", [
-    (LOOSE_CHAIN, None),  # nothing bounds the step: no estimate printed
+    (LOOSE_CHAIN, "stable dt estimate for symplectic_euler: no stiffness or damping bounds the step"),
     (HAIR_SCENE, "stable dt estimate for symplectic_euler: 0.1 s (dt = 0.001 s: ok)")])  # was "0 s"
 def test_check_without_stiffness(tmp_path, capsys, text, line):
     """A hair without bending or twist stiffness and a vanishing stretch stiffness is
