@@ -7,7 +7,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench import implicit_cost, large_steps, scaling, scenes, sweep, throughput, work_precision  # noqa: E402
+from bench import implicit_cost, large_steps, scaling, scenes, sweep, throughput, under_load, work_precision  # noqa: E402,E501
 
 
 def main():
@@ -18,6 +18,7 @@ def main():
     sweep.main([])
     scenes.main([])
     work_precision.main([])
+    under_load.main([])
 
 
 if __name__ == "__main__":

@@ -65,13 +65,13 @@ def measure(frames: int, repeats: int) -> dict:
     return {name: statistics.median(t) for name, t in times.items()}
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--frames", type=int, default=30)
     parser.add_argument("--busy", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-write", action="store_true")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     sim_seconds(1, [], {})  # compile or load the kernels once
     quiet = measure(args.frames, args.repeats)
     stop = multiprocessing.Event()
@@ -97,9 +97,7 @@ def main() -> None:
         markdown_table(["variant", "quiet [s]", "/ threads 1", f"{args.busy} busy [s]", "/ threads 1"], rows), "",
         f"**Default threads under load: {ratio:.2f}x the single-thread time (target <= {TARGET_RATIO}): {verdict}.**",
         "", f"Machine: {machine()}"])
-    print(body)
-    if not args.no_write:
-        publish("under_load", body)
+    publish("under_load", body, write=not args.no_write)
 
 
 if __name__ == "__main__":
