@@ -5,9 +5,21 @@ Layout of DIR (the contract):
 
 * ``mesh/frame_00000.vtu``: one file per frame (frame 0 = initial state), all written
   particles in scene order (created particles appended), point arrays ``velocity``
-  (n, 3) and ``object_id`` (n,) (created particles: the number of objects), cells:
-  the objects' segments, triangles and tetrahedra, plus attached springs as lines;
-* ``sim.pvd``: a ParaView collection over the frames with their times;
+  (n, 3) float64 and ``object_id`` (n,) int32 (created particles: the number of
+  objects), ``strain`` (n,) float64 (the largest |relative length change| of the
+  stretch springs touching the particle), ``nailed`` (n,) uint8 (inv_mass == 0) and
+  ``strand`` (n,) int32 (a hair particle's strand, 0.. over the scene; -1 for others);
+  field data ``object_names`` (UInt8: the names in object_id order, UTF-8, each
+  NUL-terminated); cells: the objects' segments, triangles and tetrahedra, plus
+  attached springs as lines (``hairsim.paraview`` has the details);
+* ``mesh/colliders_00000.vtu``: one file per frame when the scene has colliders: every
+  collider as triangles at the frame's time (spheres and capsules tessellated, a plane
+  as a square a few times the scene's size), point array ``collider_id`` (int32), field
+  data ``collider_kinds``; a frame file like the mesh (in the journal, verified by
+  ``--resume``);
+* ``sim.pvd``: a ParaView collection over the frames with their times: per frame the
+  objects' mesh as ``part="0"`` and, with colliders, the collider file as ``part="1"``
+  (attributes in the order ``part file timestep``, see ``pvd_bytes``);
 * ``frames/frame_00000.png`` and ``video.mp4`` (or ``.gif``) when rendering is on;
 * ``summary.json``: scene path and sha256, versions, integrator, dt, one entry per frame,
   totals, ``status`` and the list of files written (what ``--overwrite`` removes);
@@ -27,6 +39,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
+from xml.sax.saxutils import escape
 
 import numpy as np
 
@@ -70,21 +83,60 @@ def frame_name(k: int, ext: str) -> str:
     return f"frame_{k:05d}.{ext}"
 
 
-def vtu_bytes(points, velocity, object_id, cells) -> bytes:
-    """A .vtu file in memory (meshio's XML writer, zlib-compressed binary)."""
+def vtu_bytes(points, velocity, object_id, cells, point_data=None, field_data=None) -> bytes:
+    """A frame's .vtu file in memory: point arrays ``velocity``, ``object_id`` (int32),
+    then ``point_data`` (``hairsim.paraview.FrameArrays``), and ``field_data``."""
+    arrays = {"velocity": velocity, "object_id": object_id.astype(np.int32), **(point_data or {})}
+    return vtu_bytes_of(points, cells, arrays, field_data)
+
+
+def vtu_bytes_of(points, cells, point_data, field_data=None) -> bytes:
+    """A .vtu file in memory (meshio's XML writer, zlib-compressed binary), with
+    ``field_data`` {name: 1-d int or uint8 array} as VTK field data (meshio 5.3 writes
+    none, so it is added as ASCII DataArrays, which meshio and VTK read back)."""
     import meshio
 
-    mesh = meshio.Mesh(points, [(k, c) for k, c in cells if len(c)],
-                       point_data={"velocity": velocity, "object_id": object_id.astype(np.int32)})
+    mesh = meshio.Mesh(points, [(k, c) for k, c in cells if len(c)], point_data=point_data)
     with tempfile.TemporaryDirectory() as d:  # meshio's vtu writer wants a path
         p = Path(d) / "f.vtu"
         meshio.write(str(p), mesh)
-        return p.read_bytes()
+        data = p.read_bytes()
+    if field_data:
+        data = _with_field_data(data, field_data)
+    return data
+
+
+_VTK_INT = {np.dtype(np.uint8): "UInt8", np.dtype(np.int32): "Int32", np.dtype(np.int64): "Int64"}
+
+
+def _with_field_data(data: bytes, field_data: dict) -> bytes:
+    rows = []
+    for name, values in field_data.items():
+        values = np.asarray(values).reshape(-1)
+        kind = _VTK_INT[values.dtype]
+        text = " ".join(str(int(v)) for v in values)
+        rows.append(f'<DataArray type="{kind}" Name="{escape(name, {chr(34): "&quot;"})}" '
+                    f'NumberOfTuples="{len(values)}" format="ascii">{text}</DataArray>')
+    tag = b"<UnstructuredGrid>\n"
+    if data.count(tag) != 1:  # pragma: no cover - meshio's writer changed
+        raise RuntimeError("meshio's .vtu has no single <UnstructuredGrid> to add field data to")
+    block = ("<FieldData>\n" + "\n".join(rows) + "\n</FieldData>\n").encode()
+    return data.replace(tag, tag + block)
 
 
 def pvd_bytes(entries) -> bytes:
-    """ParaView collection: entries (time, relative file)."""
-    rows = "\n".join(f'    <DataSet timestep="{t:.17g}" group="" part="0" file="{f}"/>' for t, f in entries)
+    """ParaView collection: entries (time, relative file[, part]). Part 0 (the objects)
+    rows read ``timestep group part file``; part 1 (the colliders) rows put ``file``
+    before ``timestep``, so a reader that matches ``timestep="..." ... file="..."``
+    within one tag (as older hairsim versions did) sees the objects' frames only."""
+    rows = []
+    for t, f, *part in entries:
+        part = part[0] if part else 0
+        if part == 0:
+            rows.append(f'    <DataSet timestep="{t:.17g}" group="" part="0" file="{f}"/>')
+        else:
+            rows.append(f'    <DataSet part="{part}" file="{f}" timestep="{t:.17g}" group=""/>')
+    rows = "\n".join(rows)
     return (f'<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
             f"  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n").encode()
 

@@ -1,8 +1,9 @@
 """What a run writes into its folder, frame by frame, and how a folder is prepared for
 a fresh run or checked for ``--resume``.
 
-Per frame (``Writer.commit``): the frame's mesh file, its journal line (the commit
-point, ``hairsim.journal``), then the checkpoint. ``summary.json`` and ``sim.pvd`` are
+Per frame (``Writer.commit``): the frame's mesh file and collider file
+(``hairsim.paraview``), its journal line (the commit point, ``hairsim.journal``, listing
+both with their sizes and hashes), then the checkpoint. ``summary.json`` and ``sim.pvd`` are
 derived from the journal and rewritten at most every ``REFRESH_S`` seconds while the
 run goes, and always when it stops.
 """
@@ -15,7 +16,7 @@ import time
 
 import numpy as np
 
-from . import output
+from . import output, paraview
 from .errors import SceneError
 from .journal import JOURNAL, Journal
 from .rundir import SUBDIRS, RunFolder
@@ -41,6 +42,7 @@ class Writer:
         self.diagnosis = None
         self.render_wall_s = None
         self._refreshed = -np.inf
+        self._arrays = None  # (paraview.FrameArrays, scene box), made at the first written frame
 
     def write(self, rel: str, data: bytes):
         self.folder.write(rel, data)
@@ -64,7 +66,8 @@ class Writer:
         now = time.perf_counter()
         if force or now - self._refreshed >= REFRESH_S:
             if self.enabled:
-                entries = [(row["t"], rel) for row, files in zip(self.journal.rows, self.journal.frame_files)
+                entries = [(row["t"], rel, paraview.part_of(rel))
+                           for row, files in zip(self.journal.rows, self.journal.frame_files)
                            for rel in files if rel.endswith(".vtu")]
                 self.write("sim.pvd", output.pvd_bytes(entries))
                 summary["files"] = sorted(self.journal.files() | self.extra)
@@ -73,7 +76,7 @@ class Writer:
         return summary
 
     def commit(self, k: int, row: dict) -> None:
-        """Frame k: its mesh file, its journal line, then the checkpoint."""
+        """Frame k: its mesh file and collider file, its journal line, then the checkpoint."""
         files = {}
         sc = self.scene
         idx = sc.output_indices()
@@ -81,9 +84,16 @@ class Writer:
         if self.keep:
             self.frames.append(output.Frame(s.t, s.x[idx].copy(), s.v[idx].copy(), dict(sc.output_cells())))
         if self.enabled:
+            if self._arrays is None:
+                self._arrays = paraview.FrameArrays(sc), paraview.scene_box(sc)
+            arrays, box = self._arrays
             rel = f"mesh/{output.frame_name(k, 'vtu')}"
-            files[rel] = output.vtu_bytes(s.x[idx], s.v[idx], sc.object_ids(), sc.output_cells())
-            self.folder.write(rel, files[rel])
+            files[rel] = output.vtu_bytes(s.x[idx], s.v[idx], sc.object_ids(), sc.output_cells(),
+                                          arrays.point_data(s, idx), arrays.field_data)
+            if sc.colliders:
+                files[f"mesh/{paraview.collider_name(k)}"] = paraview.colliders_vtu(sc.colliders, s.t, box)
+            for name, data in files.items():
+                self.folder.write(name, data)
         self.journal.commit(k, row, files)
         self.write(CHECKPOINT, output.npz_bytes(frame=k, **sc.system.save()))
         self.extra.add(JOURNAL)
