@@ -52,7 +52,7 @@ def test_outputs_read_back_and_match_the_state(tmp_path):
     assert result.status == "completed"
     out = tmp_path / "out"
     pvd = (out / "sim.pvd").read_text()
-    assert pvd.count("<DataSet") == 7 and 'file="mesh/frame_00006.vtu"' in pvd
+    assert pvd.count('part="0"') == pvd.count('part="1"') == 7 and 'file="mesh/frame_00006.vtu"' in pvd
     last = meshio.read(out / "mesh" / "frame_00006.vtu")
     # the written positions are the state after 6 frames: rerun in memory and compare
     from hairsim.scene import build
