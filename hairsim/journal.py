@@ -13,6 +13,7 @@ checkpoint at the journal's last frame or the one before, and ``summary.json``,
 from __future__ import annotations
 
 import json
+import math
 
 from .errors import SceneError
 from .output import json_line
@@ -77,8 +78,8 @@ class Journal:
             try:
                 entry = json.loads(raw)
                 frame, row, files = entry["frame"], entry["row"], entry["files"]
-                ok = (frame == len(journal.rows) and isinstance(row, dict) and isinstance(files, dict)
-                      and all(isinstance(v, list) and len(v) == 2 for v in files.values()))
+                ok = (type(frame) is int and frame == len(journal.rows) and _row_ok(row, journal.rows)
+                      and isinstance(files, dict) and all(_file_ok(rel, v) for rel, v in files.items()))
             except (ValueError, KeyError, TypeError):
                 ok = False
             if not ok:
@@ -88,8 +89,6 @@ class Journal:
             journal.rows.append(row)
             journal.frame_files.append(files)
             journal._ends.append(journal._size)
-        if not journal.rows:
-            raise SceneError(where, "no frame was committed; start the run again with --overwrite")
         return journal
 
     def rewind(self, frame: int) -> None:
@@ -109,3 +108,28 @@ class Journal:
                 if len(data) != size or digest(data) != sha:
                     raise SceneError(str(self.folder.path / rel), f"frame {frame}'s file was changed since it was "
                                                                   "written; cannot resume (start again with --overwrite)")
+
+
+#: A summary row's numbers (None where a solver reports nothing, as in frame 0).
+_ROW_NUMBERS = ("kinetic", "potential", "max_speed", "max_strain", "wall_s")
+_ROW_COUNTS = ("substeps",)
+
+
+def _row_ok(row, rows: list) -> bool:
+    """A frame's row as the runner writes it: finite numbers, whole counts, and a time
+    after the previous frame's (frame 0 at t >= 0)."""
+    if not isinstance(row, dict):
+        return False
+    t = row.get("t")
+    if type(t) not in (int, float) or not math.isfinite(t) or t < 0 or (rows and not t > rows[-1]["t"]):
+        return False
+    numbers = all(type(row.get(k)) in (int, float) and math.isfinite(row[k]) for k in _ROW_NUMBERS)
+    return numbers and all(type(row.get(k)) is int and row[k] >= 0 for k in _ROW_COUNTS)
+
+
+def _file_ok(rel, record) -> bool:
+    parts = rel.split("/") if isinstance(rel, str) else []
+    return (1 <= len(parts) <= 2 and all(p not in ("", ".", "..") and "\\" not in p for p in parts)
+            and isinstance(record, list) and len(record) == 2 and type(record[0]) is int
+            and isinstance(record[1], str))
+

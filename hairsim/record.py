@@ -10,6 +10,7 @@ run goes, and always when it stops.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import time
@@ -95,9 +96,9 @@ class Writer:
             for name, data in files.items():
                 self.folder.write(name, data)
         self.journal.commit(k, row, files)
-        self.write(CHECKPOINT, output.npz_bytes(frame=k, **sc.system.save()))
+        arrays = {"frame": np.int64(k), **sc.system.save()}
+        self.write(CHECKPOINT, output.npz_bytes(digest=np.array(arrays_digest(arrays)), **arrays))
         self.extra.add(JOURNAL)
-
 
 
 def prepare(folder: RunFolder, overwrite: bool) -> None:
@@ -137,27 +138,51 @@ def _run_path(rel: str) -> bool:
                                                                                        parts[0] in SUBDIRS)
 
 
-def _load_checkpoint(folder: RunFolder) -> dict:
+def arrays_digest(arrays: dict) -> str:
+    """sha256 over every array's name, dtype, shape and bytes (a checkpoint's seal)."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _load_checkpoint(folder: RunFolder) -> dict | None:
+    """The checkpoint's arrays, or None when there is none; a damaged or changed one
+    (its digest does not match) refuses the folder."""
     data = folder.read(CHECKPOINT)
     where = str(folder.path / CHECKPOINT)
     if data is None:
-        raise SceneError(where, "nothing to resume: no checkpoint from a previous run")
+        return None
     try:
         with np.load(io.BytesIO(data)) as ck:
             saved = {k: ck[k] for k in ck.files}
+        sealed = str(saved.pop("digest"))
         int(saved["frame"]), float(saved["t"])
     except Exception:  # a damaged zip, a missing array: numpy and zipfile raise many kinds
         raise SceneError(where, "the checkpoint is damaged; cannot resume (start again with --overwrite)") from None
+    if sealed != arrays_digest(saved):
+        raise SceneError(where, "the checkpoint was changed since it was written; cannot resume (start again "
+                                "with --overwrite)")
     return saved
 
 
-def resume_point(folder: RunFolder, journal: Journal) -> dict:
-    """The checkpoint, checked against the journal, which is cut back to its frame."""
-    saved = _load_checkpoint(folder)
+def resume_point(folder: RunFolder, journal: Journal, mesh_series: bool) -> dict | None:
+    """The checkpoint, checked against the journal, which is cut back to its frame; None
+    when no frame was committed with a checkpoint yet (a kill while the run started),
+    and the run starts again from frame 0."""
+    saved = _load_checkpoint(folder) if journal.rows else None
+    if saved is None:
+        return None
     frame, last = int(saved["frame"]), len(journal.rows) - 1
     if frame not in (last, last - 1) or journal.rows[frame].get("t") != float(saved["t"]):
         raise SceneError(str(folder.path / CHECKPOINT), f"the checkpoint (frame {frame}) does not match the journal "
                                                         f"(frames 0..{last}); the folder was modified")
     journal.rewind(frame)
+    for k, files in enumerate(journal.frame_files):
+        if mesh_series and f"mesh/{output.frame_name(k, 'vtu')}" not in files:
+            raise SceneError(str(folder.path / JOURNAL), f"frame {k}'s line lists no mesh file; the folder was "
+                                                         "modified (start again with --overwrite)")
     journal.verify()
     return saved

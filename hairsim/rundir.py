@@ -19,6 +19,8 @@ import fcntl
 import hashlib
 import itertools
 import os
+import re
+import stat
 from pathlib import Path
 
 from .errors import OutputError, SceneError
@@ -27,6 +29,8 @@ LOCK = ".hairsim.lock"
 #: Sub-folders a run writes into (checked for symlinks when the folder is opened).
 SUBDIRS = ("mesh", "frames")
 
+#: Temporary files a killed writer leaves: ours (.NAME.*.tmp) and the video encoder's.
+_STALE = re.compile(r"^\.(.+\.tmp|video\..+\.(mp4|gif))$")
 _NOFOLLOW_DIR = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC
 _counter = itertools.count()
 
@@ -72,6 +76,8 @@ class RunFolder:
                 if os.path.islink(path / sub):
                     raise SceneError(f"{path / sub}", "is a symlink inside the run folder; refusing to write "
                                                       "outside it (remove the link)")
+                if os.path.exists(path / sub) and not os.path.isdir(path / sub):
+                    raise SceneError(f"{path / sub}", "is not a folder; the run writes its files there")
             if not os.access(path, os.W_OK):
                 raise SceneError(where, "the output folder is not writable")
         except BaseException:
@@ -129,6 +135,7 @@ class RunFolder:
             fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666,
                          dir_fd=d)
             try:
+                _own_file(fd, self.path / rel)
                 _write_all(fd, data)
                 os.fsync(fd)
             finally:
@@ -141,6 +148,7 @@ class RunFolder:
         try:
             fd = os.open(name, os.O_WRONLY | os.O_NOFOLLOW | os.O_CLOEXEC, dir_fd=d)
             try:
+                _own_file(fd, self.path / rel)
                 os.ftruncate(fd, size)
                 os.fsync(fd)
             finally:
@@ -149,9 +157,15 @@ class RunFolder:
             raise OutputError(self.path / rel, exc.strerror or str(exc)) from None
 
     def remove(self, rel: str) -> None:
-        """Delete a regular file of the folder (never through a symlink; missing is fine)."""
+        """Delete a regular file of the folder (never through a symlink, never the lock,
+        never a folder; missing is fine)."""
         d, name = self._dir(rel, create=False)
-        if d is None:
+        if d is None or rel == LOCK:
+            return
+        try:
+            if stat.S_ISDIR(os.stat(name, dir_fd=d, follow_symlinks=False).st_mode):
+                return
+        except OSError:
             return
         try:
             os.unlink(name, dir_fd=d)  # a symlink itself is removed, never its target
@@ -177,7 +191,7 @@ class RunFolder:
             if d is None:
                 continue
             for name in os.listdir(d):
-                if name.startswith(".") and name.endswith(".tmp"):
+                if _STALE.match(name):
                     _unlink_quietly(name, d)
                     removed.append(f"{sub}/{name}" if sub else name)
         return removed
@@ -234,6 +248,11 @@ def _take_lock(root: int, where: str) -> int:
     except OSError as exc:
         raise SceneError(where, f"cannot lock the output folder: {exc.strerror}") from None
     try:
+        _own_file(fd, where)
+    except OutputError:
+        os.close(fd)
+        raise SceneError(where, f"{LOCK} is not a plain file of this folder (a hard link?); remove it") from None
+    try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
         holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "unknown"
@@ -243,6 +262,14 @@ def _take_lock(root: int, where: str) -> int:
     os.ftruncate(fd, 0)
     os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
     return fd
+
+
+def _own_file(fd: int, where) -> None:
+    """Refuse to write into a file that is not a regular file with one link: a hard link
+    would carry the write outside the folder."""
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode) or st.st_nlink != 1:
+        raise OutputError(where, "is not a plain file of the run folder (a hard link or a special file)")
 
 
 def _write_all(fd: int, data: bytes) -> None:

@@ -111,10 +111,11 @@ def _header(scene_path, scene, stable, warnings, opts: RunOptions) -> dict:
 
 
 @contextmanager
-def _commit_atomically():
+def _commit_atomically(deliver: bool = True):
     """Hold SIGINT and SIGTERM back while a frame commits, so that an interrupt lands
-    between frames, never between a frame's journal line and its bookkeeping. Off the
-    main thread (a Dask worker) signals cannot be handled, and nothing changes."""
+    between frames, never between a frame's journal line and its bookkeeping; without
+    ``deliver`` (the last summary of a run that is ending anyway) they are dropped. Off
+    the main thread (a Dask worker) signals cannot be handled, and nothing changes."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -126,7 +127,7 @@ def _commit_atomically():
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
-        if caught:
+        if caught and deliver:
             handler = old[caught[0]]
             if callable(handler):
                 handler(caught[0], None)
@@ -167,31 +168,57 @@ def _simulate(scene, integrator, writer: Writer, start, stable, opts):
 
 
 def _open(scene_path, opts: RunOptions):
-    """(folder, journal or None, scene, saved checkpoint or None): the locked folder of
-    a fresh run (prepared) or of a resumed one (its journal verified and cut back to
-    the checkpoint). A bad scene is refused before the folder is touched."""
+    """(folder, journal or None, scene, saved checkpoint or None, scene path): the locked
+    folder of a fresh run (prepared) or of a resumed one (its journal verified and cut
+    back to the checkpoint; a run killed before its first checkpoint starts again from
+    frame 0 with its own options). A bad scene is refused before the folder is touched;
+    a folder that cannot be used is refused (SceneError) before anything runs."""
     out = Path(opts.out)
     if not opts.resume:
         scene = _build(scene_path, opts, None)
         check_output(scene, out, bool(scene.spec["output"]["render"] if opts.render is None else opts.render))
         folder = RunFolder.open(out, create=True)
-        try:
+        with _refusing(folder):
             record.prepare(folder, opts.overwrite)
-        except BaseException:
-            folder.close()
-            raise
-        return folder, None, scene, None
+        return folder, None, scene, None, scene_path
     folder = RunFolder.open(out, create=False)
-    try:
+    with _refusing(folder):
         journal = Journal.read(folder)
         _resume_options(journal.header, opts)
         scene = _build(journal.header["scene"], opts, journal.header)
+        _check_header(journal.header, scene, str(out))
         folder.remove_stale_temps()
-        saved = record.resume_point(folder, journal)
+        saved = record.resume_point(folder, journal, scene.spec["output"]["mesh_series"])
+        if saved is None:  # nothing to continue from: the same run from the start
+            record.prepare(folder, overwrite=True)
+            return folder, None, scene, None, journal.header["scene"]
+    return folder, journal, scene, saved, journal.header["scene"]
+
+
+@contextmanager
+def _refusing(folder: RunFolder):
+    """Release the folder on any failure; an I/O error before the run is a refusal."""
+    try:
+        yield
+    except OutputError as exc:
+        folder.close()
+        raise SceneError(exc.path, exc.reason) from None
     except BaseException:
         folder.close()
         raise
-    return folder, journal, scene, saved
+
+
+def _check_header(header: dict, scene, where: str) -> None:
+    """The journal's header says what the rebuilt scene says, in the types the runner wrote."""
+    flags = header.get("flags") or {}
+    same = (header.get("dt") == scene.dt and header.get("fps") == scene.fps
+            and header.get("integrator") == scene.integrator and isinstance(header.get("warnings", []), list)
+            and all(isinstance(w, str) for w in header.get("warnings", [])) and isinstance(flags, dict)
+            and flags.get("render") in (None, True, False) and flags.get("video") in (None, "mp4", "gif", "none")
+            and (flags.get("threads") is None or (type(flags["threads"]) is int and flags["threads"] >= 1)))
+    if not same:
+        raise SceneError(where, "the journal's header does not match the run's scene; the folder was modified "
+                                "(start again with --overwrite)")
 
 
 def run(scene_path, opts: RunOptions) -> RunResult:
@@ -199,7 +226,7 @@ def run(scene_path, opts: RunOptions) -> RunResult:
     The folder stays locked until the render and USD stages end (``finish_render``) and
     the report stage with ``opts.report`` (``finish_report``), or, without them, until
     this returns."""
-    folder, journal, scene, saved = _open(scene_path, opts)
+    folder, journal, scene, saved, scene_path = _open(scene_path, opts)
     try:
         result = _run(folder, journal, scene, scene_path, saved, opts)
     except BaseException:
@@ -231,7 +258,7 @@ def _run(folder, journal, scene, scene_path, saved, opts: RunOptions) -> RunResu
                 writer.commit(0, _frame_entry(scene.system, 0, 0.0))
             start = 0
         else:
-            scene.system.restore(saved)
+            _restore(scene, saved, folder)
             start = int(saved["frame"])
             writer.extra.update({CHECKPOINT, JOURNAL})
         writer.refresh()
@@ -248,10 +275,19 @@ def _run(folder, journal, scene, scene_path, saved, opts: RunOptions) -> RunResu
                      writer.frames if writer.keep else None, writer, bool(cfg_out["usd"]) and status == "completed")
 
 
+def _restore(scene, saved: dict, folder: RunFolder) -> None:
+    try:
+        scene.system.restore(saved)
+    except (KeyError, ValueError, TypeError, IndexError):  # arrays of another scene, or missing ones
+        raise SceneError(str(folder.path / CHECKPOINT), "the checkpoint does not fit the run's scene; cannot "
+                                                        "resume (start again with --overwrite)") from None
+
+
 def _last_refresh(writer: Writer, error, status):
     """Write the final summary; if even that fails, the run is an I/O error."""
     try:
-        return writer.refresh(), error, status
+        with _commit_atomically(deliver=False):
+            return writer.refresh(), error, status
     except OutputError as exc:
         writer.status, writer.diagnosis = "io_error", str(exc)
         return writer.summary(), (error if status == "io_error" else exc), "io_error"

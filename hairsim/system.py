@@ -30,6 +30,10 @@ from .timeline import ACTIONS, Timeline
 __all__ = ["System", "ACTIONS"]
 
 
+#: Workspace arrays that carry from one step to the next (the implicit solvers' warm
+#: starts), saved in checkpoints.
+WARM_START = ("dv", "dv2")
+
 @njit
 def _total_force(model, x, v, m, inv_mass, t, f):
     total_force(model.forces, model.colliders, model.flags, x, v, m, inv_mass, t, f)
@@ -64,6 +68,7 @@ class System:
         self._f = np.zeros((state.capacity, 3))
         self._integrators = {}  # name -> instance, for advance(..., "name")
         self._prepared = (None, None, None, None, -1)  # integrator, packed model, params, work, n
+        self._warm = {}  # warm-start arrays of a restored checkpoint, for the next workspace
 
     # -- the parts ----------------------------------------------------------------------
     @property
@@ -241,13 +246,18 @@ class System:
 
     # -- checkpoints ----------------------------------------------------------------------
     def save(self) -> dict:
-        """State, what events changed in the Model, and the Timeline's progress."""
-        return {**self.state.save(), **self.model.save(), **self.timeline.save()}
+        """State, what events changed in the Model, the Timeline's progress, and the
+        solver's warm start (``WARM_START``: a Newton or CG solve starts from the last
+        step's solution, so a resumed run needs it to stay bit-identical)."""
+        work = self._prepared[3]
+        warm = {f"warm_{name}": getattr(work, name).copy() for name in WARM_START if hasattr(work, name)}
+        return {**self.state.save(), **self.model.save(), **self.timeline.save(), **warm}
 
     def restore(self, saved) -> None:
         self.state.restore(saved)
         self.model.restore(saved)
         self.timeline.restore(saved)
+        self._warm = {name: np.array(saved[f"warm_{name}"]) for name in WARM_START if f"warm_{name}" in saved}
 
     # -- stepping -----------------------------------------------------------------------
     def advance(self, frame_dt: float, dt: float, integrator) -> int:
@@ -298,6 +308,10 @@ class System:
             params = integrator.pack(packed, n)
             if cached is not integrator or n_work != n:
                 work = integrator.workspace(packed, n)
+                for name, value in self._warm.items():  # a restored checkpoint's warm start
+                    if hasattr(work, name) and getattr(work, name).shape == value.shape:
+                        getattr(work, name)[:] = value
+                self._warm = {}
             self._prepared = (integrator, packed, params, work, n)
         return params, work
 

@@ -224,7 +224,22 @@ def test_damaged_run_folders_are_refused_with_one_line(tmp_path):
         arrays["frame"] = np.array(2)
         np.savez(o / "checkpoint.npz", **arrays)
 
-    damaged("renumbered", renumber, message="does not match")
+    damaged("renumbered", renumber, message="checkpoint")
+
+    def moved(o):  # a changed state: the checkpoint's seal no longer matches
+        with np.load(o / "checkpoint.npz") as c:
+            arrays = {k: c[k] for k in c.files}
+        arrays["x"] = arrays["x"] + 1.0
+        np.savez(o / "checkpoint.npz", **arrays)
+
+    damaged("moved", moved, message="changed")
+
+    def retimed(o):  # a journal row edited to another time
+        lines = (o / "journal.jsonl").read_text().splitlines(keepends=True)
+        lines[3] = lines[3].replace('"t":', '"t":-1,"was":', 1)
+        (o / "journal.jsonl").write_text("".join(lines))
+
+    damaged("retimed", retimed, message="line 4")
     damaged("no_journal", lambda o: (o / "journal.jsonl").unlink(), message="nothing to resume")
     damaged("garbage_vtu", lambda o: (o / "mesh" / "frame_00004.vtu").write_text("<VTKFile garbage"),
             command=("render",), message="frame_00004.vtu")
@@ -259,3 +274,52 @@ def test_an_internal_error_is_one_line_and_a_log(tmp_path, monkeypatch, capsys):
     assert code == 1 and len(err) == 1 and "internal error: RuntimeError: a bug" in err[0]
     log = out / "hairsim-error.log"
     assert str(log) in err[0] and "Traceback" in log.read_text() and "a bug" in log.read_text()
+
+
+@pytest.mark.parametrize("integrator", ["implicit_euler", "baraff_witkin", "selle"])
+def test_implicit_solvers_resume_bit_identically_from_a_checkpoint(tmp_path, integrator):
+    """The Newton and CG solves start from the last step's solution: the checkpoint
+    carries it, so a restored run continues exactly (it differed by 1e-13 without)."""
+    from hairsim.scene import build
+
+    text = CHAIN.format(frames=6, dt=1e-3).replace('"symplectic_euler"', f'"{integrator}"')
+    path = scene_file(tmp_path, text)
+    straight = build(path)
+    for _ in range(6):
+        straight.system.advance(1 / 30, straight.dt, straight.integrator)
+    first = build(path)
+    for _ in range(3):
+        first.system.advance(1 / 30, first.dt, first.integrator)
+    saved = {k: np.array(v) for k, v in first.system.save().items()}
+    resumed = build(path)
+    resumed.system.restore(saved)
+    for _ in range(3):
+        resumed.system.advance(1 / 30, resumed.dt, resumed.integrator)
+    assert np.array_equal(resumed.system.state.x, straight.system.state.x)
+    assert np.array_equal(resumed.system.state.v, straight.system.state.v)
+
+
+def test_a_run_killed_before_its_first_checkpoint_starts_again_on_resume(tmp_path):
+    path = scene_file(tmp_path, frames=6)
+    base = tmp_path / "base"
+    assert hairsim("run", path, "--out", base, "--no-render", "--quiet").returncode == 0
+    for name, harm in (("header_only", lambda o: (o / "journal.jsonl").write_text(
+                            (o / "journal.jsonl").read_text().splitlines(keepends=True)[0])),
+                       ("no_checkpoint", lambda o: (o / "checkpoint.npz").unlink())):
+        out = tmp_path / name
+        subprocess.run(["cp", "-a", str(base), str(out)], check=True)
+        harm(out)
+        r = hairsim("run", "--resume", out, "--quiet")
+        assert r.returncode == 0, (name, r.stderr)
+        same_run(base, out, 6)
+
+
+def test_resume_refuses_new_options(tmp_path):
+    path = scene_file(tmp_path, frames=2)
+    out = tmp_path / "out"
+    assert hairsim("run", path, "--out", out, "--no-render", "--quiet").returncode == 0
+    for extra in (["--set", "simulation.drag=0.5"], ["--frames", "5"]):
+        r = hairsim("run", "--resume", out, *extra, "--quiet")
+        assert r.returncode == 2 and "--resume" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    r = hairsim("run", path, "--resume", "--out", out, "--quiet")
+    assert r.returncode == 2 and "SCENE" in r.stderr

@@ -82,12 +82,17 @@ def test_stale_temporary_files_are_removed(tmp_path):
     assert sorted(p.name for p in run.rglob("*") if p.is_file()) == sorted([LOCK, "keep.tmp", "notes.txt"])
 
 
+def row(t):
+    return {"t": t, "kinetic": 1.0, "potential": -1.0, "max_speed": 0.5, "max_strain": 0.0, "substeps": 10,
+            "wall_s": 0.01, "solver_iterations": None}
+
+
 def _journal(folder, frames):
     journal = Journal.start(folder, {"scene": "s.toml"})
     for k in range(frames):
         data = f"frame {k}".encode()
         folder.write(f"mesh/f{k}.vtu", data)
-        journal.commit(k, {"t": k / 30, "kinetic": float(k)}, {f"mesh/f{k}.vtu": data})
+        journal.commit(k, row(k / 30), {f"mesh/f{k}.vtu": data})
     return journal
 
 
@@ -104,7 +109,7 @@ def test_journal_round_trip_torn_tail_and_rewind(tmp_path):
         assert (tmp_path / "run" / JOURNAL).read_bytes() == whole[: len(whole) - len(whole.split(b"\n")[-2]) - 1]
         again = Journal.read(folder)
         assert len(again.rows) == 4
-        again.commit(4, {"t": 4 / 30}, {})  # appending continues after the rewind
+        again.commit(4, row(4 / 30), {})  # appending continues after the rewind
         assert len(Journal.read(folder).rows) == 5
 
 
@@ -119,17 +124,55 @@ def test_journal_verification_finds_changed_and_missing_frames(tmp_path):
             Journal.read(folder).verify()
 
 
+def _line(frame, **change):
+    return json.dumps({"frame": frame, "row": {**row(frame / 30), **change}, "files": {}}).encode() + b"\n"
+
+
+HEADER = b'{"header": {"scene": "s"}}\n'
+
+
 @pytest.mark.parametrize("text, message", [
     (b"", "no header"),
-    (b'{"header": {"scene": "s"}}\n{"frame": 1, "row": {}, "files": {}}\n', "line 2"),
-    (b'{"header": {"scene": "s"}}\n', "no frame was committed"),
-    (b'{"header": {"scene": "s"}}\nnot json\n', "line 2"),
+    (HEADER + b'{"frame": 1, "row": {}, "files": {}}\n', "line 2"),
+    (HEADER + b"not json\n", "line 2"),
+    (HEADER + _line(0, t=-1.0), "line 2"),  # a time before the start
+    (HEADER + _line(0) + _line(1, t=0.0), "line 3"),  # time not after the previous frame's
+    (HEADER + _line(0, substeps="many"), "line 2"),
+    (HEADER + _line(0, kinetic=float("inf")).replace(b"Infinity", b"1e999"), "line 2"),
+    (HEADER + _line(0).replace(b'"frame": 0', b'"frame": true'), "line 2"),
+    (HEADER + _line(0).replace(b'"files": {}', b'"files": {"../../x": [1, "ab"]}'), "line 2"),
+    (HEADER + _line(0).replace(b'"files": {}', b'"files": {"/etc/passwd": [1, "ab"]}'), "line 2"),
 ])
 def test_a_damaged_journal_is_refused(tmp_path, text, message):
     with RunFolder.open(tmp_path / "run") as folder:
         folder.write(JOURNAL, text)
         with pytest.raises(SceneError, match=message):
             Journal.read(folder)
+
+
+def test_a_journal_with_only_its_header_has_no_frames(tmp_path):
+    with RunFolder.open(tmp_path / "run") as folder:
+        folder.write(JOURNAL, HEADER)
+        assert Journal.read(folder).rows == []
+
+
+def test_the_lock_and_hard_links_are_never_written_through(tmp_path):
+    outside = tmp_path / "outside"
+    outside.write_text("theirs")
+    run = tmp_path / "run"
+    run.mkdir()
+    os.link(outside, run / LOCK)
+    with pytest.raises(SceneError, match="hard link"):
+        RunFolder.open(run)
+    (run / LOCK).unlink()
+    with RunFolder.open(run) as folder:
+        folder.remove(LOCK)  # never removed: the lock is what keeps a second writer out
+        assert (run / LOCK).exists()
+        os.link(outside, run / JOURNAL)
+        with pytest.raises(OutputError, match="hard link"):
+            folder.append(JOURNAL, b"x")
+        folder.write(JOURNAL, b"mine")  # replaces the link, not the file it shares
+    assert outside.read_text() == "theirs"
 
 
 def test_journal_lines_are_plain_json(tmp_path):
