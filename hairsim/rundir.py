@@ -128,6 +128,23 @@ class RunFolder:
             _unlink_quietly(tmp, d)
             raise
 
+    def overwrite(self, rel: str, data: bytes) -> None:
+        """Rewrite an existing file in place (truncate, write, fsync): the fallback when
+        the disk is too full for a temporary copy, since the file's own blocks are freed
+        first. Not atomic; used only for a summary that would otherwise stay stale."""
+        d, name = self._dir(rel, create=False)
+        try:
+            fd = os.open(name, os.O_WRONLY | os.O_NOFOLLOW | os.O_CLOEXEC, dir_fd=d)
+            try:
+                _own_file(fd, self.path / rel)
+                os.ftruncate(fd, 0)
+                _write_all(fd, data)
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        except OSError as exc:
+            raise OutputError(self.path / rel, exc.strerror or str(exc)) from None
+
     def append(self, rel: str, data: bytes) -> None:
         """Append ``data`` to ``DIR/rel`` and fsync it (the journal's commit point)."""
         d, name = self._dir(rel, create=True)

@@ -6,6 +6,7 @@ frames in memory for it when asked."""
 
 from __future__ import annotations
 
+import json
 import platform
 import signal
 import threading
@@ -22,6 +23,7 @@ from . import scene as scene_mod
 from .errors import OutputError, SceneError, SimulationDiverged
 from . import record
 from .journal import JOURNAL, Journal
+from .output import json_bytes
 from .record import CHECKPOINT, Writer
 from .rundir import RunFolder
 from .scene.limits import check_output
@@ -290,7 +292,27 @@ def _last_refresh(writer: Writer, error, status):
             return writer.refresh(), error, status
     except OutputError as exc:
         writer.status, writer.diagnosis = "io_error", str(exc)
+        with _commit_atomically(deliver=False):
+            _mark_in_place(writer.folder, "io_error", str(exc))
         return writer.summary(), (error if status == "io_error" else exc), "io_error"
+
+
+def _mark_in_place(folder: RunFolder, status: str, diagnosis: str) -> None:
+    """A full disk has no room for a temporary copy: set the status of the summary on
+    disk in place (a few bytes more than its blocks hold already), or leave it as it
+    was; the journal holds every frame either way and --resume rebuilds the summary."""
+    try:
+        old = folder.read("summary.json")
+        marked = {**json.loads(old), "status": status, "diagnosis": diagnosis}
+    except (OutputError, ValueError, TypeError):
+        return
+    try:
+        folder.overwrite("summary.json", json_bytes(marked))
+    except OutputError:
+        try:
+            folder.overwrite("summary.json", old)
+        except OutputError:
+            pass
 
 
 def finish_render(result: RunResult, files, wall_s: float | None, status: str = "completed", error=None) -> None:

@@ -323,3 +323,23 @@ def test_resume_refuses_new_options(tmp_path):
         assert r.returncode == 2 and "--resume" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     r = hairsim("run", path, "--resume", "--out", out, "--quiet")
     assert r.returncode == 2 and "SCENE" in r.stderr
+
+
+def test_a_full_disk_is_exit_4_and_the_summary_says_io_error(tmp_path):
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=120k", "tmpfs", str(disk)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a small tmpfs here (needs root)")
+    try:
+        path = scene_file(tmp_path, frames=200)
+        out = disk / "run"
+        r = hairsim("run", path, "--out", out, "--no-render", "--quiet")
+        assert r.returncode == 4, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and "No space left" in r.stderr
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["status"] == "io_error" and "No space left" in summary["diagnosis"]
+        for k in range(len(summary["frames"])):  # every frame the summary lists is there and readable
+            assert meshio.read(out / "mesh" / f"frame_{k:05d}.vtu").points.shape == (4, 3)
+    finally:
+        subprocess.run(["umount", str(disk)], capture_output=True)
