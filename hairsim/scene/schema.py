@@ -259,6 +259,13 @@ OUTPUT = {
                   "for any saved run)"),
 }
 
+
+def _color_range(v):
+    ok = (len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+          and v[0] < v[1])
+    return None if ok else "must be [low, high], two numbers with low < high"
+
+
 RENDER = {
     "camera": Key(str, "auto", "", "\"auto\" frames the whole scene over all frames; \"manual\" uses position, "
                   "focal_point and up", choices=("auto", "manual")),
@@ -273,6 +280,16 @@ RENDER = {
     "show_colliders": Key(bool, True, "", "draw planes, spheres and capsules"),
     "line_width": Key(NUMBER, 2.0, "px", "hair line width (at most 100)",
                       lambda v: None if 0 < v <= 100 else "must be in (0, 100] px"),
+    "anti_aliasing": Key(str, "fxaa", "", "edge smoothing: VTK's FXAA post-pass (cheap), SSAA (2 x 2 "
+                         "supersampling, about 4x the cost) or none", choices=("fxaa", "ssaa", "none")),
+    "shadows": Key(bool, True, "", "the key light casts shadows (a shadow map) on the objects, colliders and floor"),
+    "floor": Key(bool, True, "", "draw a plane collider as a floor: a subtle checker about the subject that fades "
+                 "into the background (false: a plain grey square)"),
+    "color_range": Key(list, None, "", "[low, high] of the colour map (default: 0 to the 98th percentile of the "
+                       "values over all frames, one range for the run)", _color_range),
+    "color_bar": Key(bool, True, "", "a colour bar at the right edge when color_by is not \"none\""),
+    "fill": Key(NUMBER, 0.67, "", "auto camera: share of the picture's height or width the subject (objects over "
+                "all frames, spheres, capsules) spans", lambda v: None if 0.05 <= v <= 1.0 else "must be in [0.05, 1]"),
 }
 
 TABLES = {"simulation": (SIMULATION, False), "object": (OBJECT, True), "collider": (COLLIDER, True),
