@@ -1,9 +1,14 @@
 """Off-screen frames and video. This package (with render.live) is the only pyvista importer.
 
-VTK's wheel renders through Mesa EGL with no display; multi-sampling is off (software
-anti-aliasing costs 3-4x). Hair is drawn as lines (or tubes), cloth as a surface with
-both faces lit, volumes as their boundary surface, colliders as translucent shapes. The
-automatic camera frames the whole scene over all frames.
+VTK's wheel renders through Mesa EGL with no display; hardware multi-sampling is off
+(3-4x slower in software GL): edges are smoothed by VTK's FXAA post-pass (or SSAA).
+A key light casts shadow-mapped shadows (a fill headlight casts none); a plane collider
+is a checkered floor that fades into the background. Hair is drawn as lit lines (the
+shader's tubes) or tubes, a shade per strand and darker at the roots; cloth as a
+surface with one colour on both faces, volumes as their boundary surface. Colour maps
+(speed, strain) share one robust range over the run and a colour bar. The automatic
+camera frames the objects over all frames to ``fill`` (2/3) of the picture. Modules:
+``look`` (camera, lights, passes, floor, colours), ``actors`` (meshes and colliders).
 """
 
 from __future__ import annotations
@@ -18,26 +23,22 @@ import numpy as np
 
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
-from .. import collide as _collide  # noqa: E402
 from .. import output  # noqa: E402
 from ..errors import MeshError, OutputError  # noqa: E402
+from .. import collide as _collide  # noqa: E402
 from ..output import Frame  # noqa: E402
+from . import actors, look  # noqa: E402
+from .actors import boundary_faces  # noqa: E402,F401 (hairsim.usd imports it from here)
+
+RENDER_DEFAULTS = {"anti_aliasing": "fxaa", "shadows": True, "floor": True, "color_range": None, "color_bar": True,
+                   "fill": 0.67}
+TITLES = {"speed": "speed [m/s]", "strain": "strain"}
 
 
 def _pv():
     import pyvista
 
     return pyvista
-
-
-def boundary_faces(tets: np.ndarray) -> np.ndarray:
-    """Triangles that belong to exactly one tetrahedron (the boundary surface)."""
-    if len(tets) == 0:
-        return np.zeros((0, 3), np.int64)
-    faces = np.concatenate([tets[:, [0, 2, 1]], tets[:, [0, 1, 3]], tets[:, [0, 3, 2]], tets[:, [1, 2, 3]]])
-    key = np.sort(faces, axis=1)
-    _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    return faces[counts[inverse.reshape(-1)] == 1]
 
 
 def load_series(out: Path) -> list:
@@ -51,7 +52,11 @@ def load_series(out: Path) -> list:
     except (OSError, UnicodeDecodeError) as exc:
         raise MeshError(Path(out) / "sim.pvd", f"cannot read the mesh series: {exc}") from None
     frames = []
-    for t, rel in re.findall(r'timestep="([^"]+)"[^>]*file="([^"]+)"', pvd):
+    for entry in re.findall(r"<DataSet\b[^>]*>", pvd):
+        t, part, rel = (re.search(rf'\b{k}="([^"]*)"', entry) for k in ("timestep", "part", "file"))
+        if t is None or rel is None or (part is not None and part.group(1) != "0"):
+            continue  # the objects are part 0; other parts (the colliders) are not rendered from files
+        t, rel = t.group(1), rel.group(1)
         path = Path(out) / rel
         try:
             with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
@@ -64,18 +69,6 @@ def load_series(out: Path) -> list:
             cells[block.type] = np.concatenate([cells[block.type], block.data]) if block.type in cells else block.data
         frames.append(Frame(float(t), mesh.points, velocity, cells))
     return frames
-
-
-def _polydata(pv, points, cells):
-    lines = cells.get("line", np.zeros((0, 2), np.int64))
-    tris = np.concatenate([cells.get("triangle", np.zeros((0, 3), np.int64)),
-                           boundary_faces(cells.get("tetra", np.zeros((0, 4), np.int64)))])
-    line_mesh = pv.PolyData(points, lines=np.hstack([np.full((len(lines), 1), 2), lines]).ravel()) if len(lines) else None
-    surf_mesh = pv.PolyData(points, faces=np.hstack([np.full((len(tris), 1), 3), tris]).ravel()) if len(tris) else None
-    verts = cells.get("vertex", np.zeros((0, 1), np.int64)).reshape(-1)
-    point_mesh = pv.PolyData(points, verts=np.hstack([np.ones((len(verts), 1), np.int64),
-                                                       verts[:, None]]).ravel()) if len(verts) else None
-    return line_mesh, surf_mesh, point_mesh
 
 
 def _strain(points, rest_points, cells):
@@ -95,121 +88,81 @@ def _strain(points, rest_points, cells):
     return out
 
 
-def _camera(frames, colliders, cfg, aspect):
-    lo = np.min([f.points.min(axis=0) for f in frames], axis=0)
-    hi = np.max([f.points.max(axis=0) for f in frames], axis=0)
-    for c in colliders:
-        if isinstance(c, _collide.Sphere):
-            centers = np.asarray(c.centers if len(c.centers) else [c.center])
-            lo = np.minimum(lo, centers.min(axis=0) - c.radius)
-            hi = np.maximum(hi, centers.max(axis=0) + c.radius)
-    center = 0.5 * (lo + hi)
-    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
-    view = np.asarray(cfg["view"], dtype=float)
-    view /= np.linalg.norm(view)
-    fov = np.radians(30.0)
-    dist = radius / np.sin(fov / 2) * (1.05 if aspect >= 1 else 1.05 / aspect)
-    return center, radius, center + view * dist
+def _series_values(frames, scalars):
+    """The colour-mapped value of every point of every frame (None when color_by = "none")."""
+    if scalars == "speed":
+        return [np.linalg.norm(f.velocity, axis=1) for f in frames]
+    if scalars == "strain":
+        rest = frames[0].points
+        return [_strain(f.points, rest, f.cells) for f in frames]
+    return None
+
+
+def _setup(pv, frames, colliders, cfg, width, height):
+    theme = pv.themes.DocumentTheme()
+    theme.multi_samples = 0
+    plotter = pv.Plotter(off_screen=True, window_size=[int(width), int(height)], theme=theme, lighting="none")
+    plotter.set_background(cfg["background"])
+    center, radius, cam = look.frame_camera(look.subject_points(frames, colliders), cfg["view"], cfg["up"],
+                                            width / height, cfg["fill"])
+    plotter.camera.view_angle = look.VIEW_ANGLE
+    if cfg["camera"] == "manual" and cfg["position"] is not None and cfg["focal_point"] is not None:
+        plotter.camera_position = [tuple(cfg["position"]), tuple(cfg["focal_point"]), tuple(cfg["up"])]
+        view = np.asarray(cfg["position"], float) - np.asarray(cfg["focal_point"], float)
+    else:
+        plotter.camera_position = [tuple(cam), tuple(center), tuple(cfg["up"])]
+        view = cfg["view"]
+    look.add_lights(pv, plotter, view, cfg["up"])
+    moving, solids = actors.add_colliders(pv, plotter, colliders, cfg, center, radius) if cfg["show_colliders"] \
+        else ([], [])
+    planes = [c for c in colliders if isinstance(c, _collide.Plane)] if cfg["show_colliders"] and cfg["floor"] else []
+    shadows = None
+    if cfg["shadows"] and planes:
+        shadows = actors.Shadows(plotter, planes, look.key_direction(view, cfg["up"]), 2e-3 * radius)
+        shadows.add_solids(solids, frames[0].t)
+    passes = look.set_passes(plotter, cfg["anti_aliasing"])
+    return plotter, radius, moving, shadows, passes
 
 
 def render_frames(frames, colliders, cfg, width, height, on_image):
     """Render each Frame; ``on_image(k, rgb)`` receives the (h, w, 3) uint8 image."""
     pv = _pv()
-    theme = pv.themes.DocumentTheme()
-    theme.multi_samples = 0
-    plotter = pv.Plotter(off_screen=True, window_size=[int(width), int(height)], theme=theme)
-    plotter.set_background(cfg["background"])
-    center, radius, cam = _camera(frames, colliders, cfg, width / height)
-    if cfg["camera"] == "manual" and cfg["position"] is not None and cfg["focal_point"] is not None:
-        plotter.camera_position = [tuple(cfg["position"]), tuple(cfg["focal_point"]), tuple(cfg["up"])]
-    else:
-        plotter.camera_position = [tuple(cam), tuple(center), tuple(cfg["up"])]
-        plotter.camera.view_angle = 30.0
-    moving_spheres = []
-    if cfg["show_colliders"]:
-        for c in colliders:
-            if isinstance(c, _collide.Plane):
-                n = np.asarray(c.normal, float)
-                n /= np.linalg.norm(n)
-                p = np.asarray(c.point, float)
-                at = center - np.dot(center - p, n) * n
-                plotter.add_mesh(pv.Plane(center=at, direction=n, i_size=4 * radius, j_size=4 * radius),
-                                 color="#c8c8c8", opacity=0.6)
-            elif isinstance(c, _collide.Sphere):
-                actor = plotter.add_mesh(pv.Sphere(radius=c.radius * 0.995, center=(0, 0, 0), theta_resolution=48,
-                                                   phi_resolution=32), color="#e0b090", smooth_shading=True)
-                moving_spheres.append((actor, c))
-            else:
-                a, b = np.asarray(c.a, float), np.asarray(c.b, float)
-                axis = b - a
-                mesh = pv.Cylinder(center=0.5 * (a + b), direction=axis, radius=c.radius, height=np.linalg.norm(axis))
-                for end in (a, b):
-                    mesh = mesh.merge(pv.Sphere(radius=c.radius, center=end))
-                plotter.add_mesh(mesh, color="#e0b090", smooth_shading=True)
-    topology, clim, meshes = None, None, []
+    cfg = {**RENDER_DEFAULTS, **cfg}
+    plotter, radius, moving, shadows, passes = _setup(pv, frames, colliders, cfg, width, height)
     scalars = cfg["color_by"]
-    if scalars == "speed":
-        clim = [0.0, max(float(np.linalg.norm(f.velocity, axis=1).max()) for f in frames) or 1.0]
-    elif scalars == "strain":
-        clim = [0.0, 0.1]
-    rest = frames[0].points
-    for k, fr in enumerate(frames):
-        data = None
-        if scalars == "speed":
-            data = np.linalg.norm(fr.velocity, axis=1)
-        elif scalars == "strain":
-            data = _strain(fr.points, rest, fr.cells)
-        key = tuple((kind, len(c)) for kind, c in sorted(fr.cells.items())) + (len(fr.points),)
-        if key != topology:  # actors are built once per topology, then only their points move
-            for _, _, actor in meshes:
-                plotter.remove_actor(actor)
-            meshes = _add_actors(pv, plotter, fr, cfg, data is not None, clim, radius)
-            topology = key
-        for q, (kind, mesh, actor) in enumerate(meshes):
-            mesh.points = fr.points
-            if kind == "tubes":  # tubes are regenerated from the moved centre lines
-                plotter.remove_actor(actor)
-                meshes[q] = (kind, mesh, _add_tubes(plotter, mesh, data, clim, radius))
-            elif data is not None:
-                mesh.point_data["value"] = data
-        for actor, c in moving_spheres:
-            actor.SetPosition(*c.center_at(fr.t))
-        plotter.render()
-        on_image(k, plotter.screenshot(return_img=True))
-    plotter.close()
-
-
-def _color(data_on, clim, default):
-    if data_on:
-        return {"scalars": "value", "cmap": "viridis", "clim": clim, "show_scalar_bar": False}
-    return {"color": default}
-
-
-def _add_tubes(plotter, mesh, data, clim, radius):
-    tube = mesh.tube(radius=radius * 0.002)
-    return plotter.add_mesh(tube, smooth_shading=True, **_color(data is not None, clim, "#5a3a22"))
-
-
-def _add_actors(pv, plotter, fr, cfg, data_on, clim, radius):
-    line_mesh, surf_mesh, point_mesh = _polydata(pv, fr.points.copy(), fr.cells)
-    out = []
-    for mesh in (line_mesh, surf_mesh, point_mesh):
-        if mesh is not None and data_on:
-            mesh.point_data["value"] = np.zeros(mesh.n_points)
-    if line_mesh is not None:
-        if cfg["hair_style"] == "tubes":
-            out.append(("tubes", line_mesh, _add_tubes(plotter, line_mesh, None, clim, radius)))
-        else:
-            out.append(("lines", line_mesh, plotter.add_mesh(line_mesh, line_width=cfg["line_width"],
-                                                             **_color(data_on, clim, "#5a3a22"))))
-    if surf_mesh is not None:
-        kw = {} if data_on else {"backface_params": {"color": "#c87a3a"}}
-        out.append(("surface", surf_mesh, plotter.add_mesh(surf_mesh, smooth_shading=True, **kw,
-                                                           **_color(data_on, clim, "#3a78c8"))))
-    if point_mesh is not None:
-        out.append(("points", point_mesh, plotter.add_mesh(point_mesh, render_points_as_spheres=True, point_size=10,
-                                                           **_color(data_on, clim, "#c83a3a"))))
-    return out
+    values = _series_values(frames, scalars)
+    clim = look.color_range(values, cfg["color_range"]) if values is not None else None
+    topology, meshes, bar = None, [], None
+    try:
+        for k, fr in enumerate(frames):
+            data = values[k] if values is not None else None
+            key = tuple((kind, len(c)) for kind, c in sorted(fr.cells.items())) + (len(fr.points),)
+            if key != topology:  # actors are built once per topology, then only their points move
+                for _, _, actor in meshes:
+                    plotter.remove_actor(actor)
+                meshes = actors.add_objects(pv, plotter, fr, cfg, data is not None, clim, radius)
+                topology = key
+                if shadows is not None:
+                    shadows.set_objects(meshes, cfg["line_width"])
+                if data is not None and cfg["color_bar"] and meshes and bar is None:
+                    bar = actors.add_color_bar(plotter, meshes[0][2], TITLES[scalars], cfg["background"])
+            for q, (kind, mesh, actor) in enumerate(meshes):
+                mesh.points = fr.points
+                if data is not None:
+                    mesh.point_data["value"] = data
+                if kind == "tubes":  # tubes are regenerated from the moved centre lines
+                    plotter.remove_actor(actor)
+                    meshes[q] = (kind, mesh, actors.add_tubes(plotter, mesh, data is not None, clim, radius))
+            for actor, c in moving:
+                actor.SetPosition(*c.center_at(fr.t))
+            if shadows is not None:
+                shadows.move_objects()
+                shadows.move_solids(fr.t)
+            plotter.render()
+            on_image(k, plotter.screenshot(return_img=True))
+    finally:
+        look.release_passes(plotter, passes)
+        plotter.close()
 
 
 def png_bytes(rgb) -> bytes:
