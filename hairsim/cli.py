@@ -42,7 +42,7 @@ def _kernels_cold() -> bool:
     from . import _jit  # sets numba's cache folder
 
     folder = _jit.numba.config.CACHE_DIR
-    return not (os.path.isdir(folder) and any(name.endswith(".nbi") for name in os.listdir(folder)))
+    return not any(name.endswith(".nbi") for _, _, names in os.walk(folder) for name in names)
 
 
 class _Progress:
@@ -78,6 +78,9 @@ def _cmd_run(args) -> int:
             args.scene = None
         if args.out is None:
             raise SceneError("--resume", "give the run folder: hairsim run --resume DIR")
+        if args.scene or args.set or args.frames is not None:
+            raise SceneError("--resume", "continues the run as it started; a SCENE, --set or --frames cannot "
+                                         "change it (start a new run with --overwrite instead)")
         out = Path(args.out)
     else:
         if not args.scene:
@@ -173,6 +176,9 @@ def _cmd_info(args) -> int:
     return EXIT_OK
 
 
+_SIMULATED_OUTPUT = ("mesh_series", "render", "usd", "report")  # [output] keys that only a run uses
+
+
 def _cmd_render(args) -> int:
     from .render import render_run
     from .rundir import RunFolder
@@ -189,7 +195,15 @@ def _cmd_render(args) -> int:
             raise SceneError(str(out), "not a hairsim run folder (no readable summary.json naming its scene)") from None
         if folder.read("sim.pvd") is None:
             raise SceneError(str(out), "the run wrote no mesh series (sim.pvd) to render")
-        scene = build(scene_path, frames=1)
+        saved = summary.get("overrides") or []
+        if not isinstance(saved, list) or not all(isinstance(o, list) and len(o) == 2 for o in saved):
+            raise SceneError(str(out), "summary.json's overrides are damaged (expected [[path, value], ...])")
+        looks = _overrides(args)
+        for path, _ in looks:
+            if path.split(".")[0] not in ("render", "output") or path.split(".")[-1] in _SIMULATED_OUTPUT:
+                raise SceneError("--set", f"'{path}': hairsim render sets only render.KEY or output.width, "
+                                          "output.height and output.video (the rest needs a new run)")
+        scene = build(scene_path, frames=1, overrides=tuple((p, v) for p, v in saved) + looks)
         video = args.video or scene.spec["output"]["video"]
         files = render_run(out, scene, scene.spec["render"], scene.spec["output"], video, write=folder.write)
     print(f"rendered {len([f for f in files if f.endswith('.png')])} frames" +

@@ -36,6 +36,9 @@ def build_parser(handlers: dict) -> argparse.ArgumentParser:
     render = sub.add_parser("render", help="re-render frames and video from a saved run folder")
     render.add_argument("dir")
     render.add_argument("--video", choices=("mp4", "gif", "none"))
+    render.add_argument("--set", action="append", metavar="PATH=VALUE",
+                        help="another look without re-simulating: render.KEY=VALUE (e.g. render.color_by=strain), "
+                             "output.width, output.height or output.video, on top of the run's own --set (repeatable)")
     render.set_defaults(func=handlers["render"])
     export = sub.add_parser("export", help="write a saved run as USD (objects and colliders, a time sample per frame)")
     export.add_argument("dir")
