@@ -178,7 +178,9 @@ def test_sigterm_is_an_interrupt_and_the_run_resumes(tmp_path):
 
 def test_an_interrupt_while_starting_gives_no_traceback(tmp_path):
     path = scene_file(tmp_path, frames=2)
-    for delay in (0.05, 0.3, 0.8):
+    # from 0.5 s on: the interpreter's own start-up (site packages, before any hairsim code
+    # runs) can take a few hundred ms on a loaded machine, and an interrupt there is Python's
+    for delay in (0.5, 0.9, 1.4):
         proc = start("run", path, "--out", tmp_path / f"o{delay}", "--quiet", "--no-render")
         time.sleep(delay)
         proc.send_signal(signal.SIGINT)

@@ -128,16 +128,32 @@ def _limits_and_scripts(path, spec, asm):
             raise SceneError(where, f"motion: {exc}") from None
 
 
-def _schedule_events(name, system, layout, events):
+def _check_names(name, objects):
+    """Object names are how --set and sweeps address an object (object.NAME.key): unique."""
+    seen = {}
+    for i, obj in enumerate(objects):
+        label = obj["name"] or obj["kind"]
+        if label in seen:
+            raise SceneError(f"{name}: [[object]] #{i + 1}", f"key 'name': '{label}' is already object #{seen[label]}'s "
+                                                             "name; give each object its own name")
+        seen[label] = i + 1
+
+
+def _schedule_events(name, system, layout, events, end):
     """Schedule the [[event]] tables in the order the Timeline applies them (time, then
-    file order), refusing now what would fail at its time: a particle that does not exist
-    yet, an attach of a particle to itself, a release of a particle no drag holds."""
+    file order), refusing now what would fail at its time or never happen: an event
+    after the run's end [s], a particle that does not exist yet, an attach of a particle
+    to itself, a release of a particle no drag holds, an unnail of one not nailed."""
     created = 0
     n_out = layout.n_written
     dragged = set()
+    nailed = {int(i) for i in np.flatnonzero(system.state.inv_mass == 0.0)}
     for k, ev in sorted(enumerate(events), key=lambda e: (e[1]["time"], e[0])):
         where = f"{name}: [[event]] #{k + 1}"
         action = ev["action"]
+        if ev["time"] > end:
+            raise SceneError(where, f"key 'time': {ev['time']:g} s is after the run ends at {end:.6g} s; the "
+                                    "event would never happen")
 
         def to_state(out_index, key="particle"):
             if not isinstance(out_index, int) or not (0 <= out_index < n_out + created):
@@ -175,7 +191,12 @@ def _schedule_events(name, system, layout, events):
             dragged.discard(i)
             system.schedule(ev["time"], action, i=i)
         else:
-            system.schedule(ev["time"], action, i=to_state(ev["particle"]))
+            i = to_state(ev["particle"])
+            if action == "unnail" and i not in nailed:
+                raise SceneError(where, f"key 'particle': unnail of particle {ev['particle']} at t = {ev['time']} s, "
+                                        "but it is not nailed then")
+            (nailed.add if action == "nail" else nailed.discard)(i)
+            system.schedule(ev["time"], action, i=i)
 
 
 def _check_camera(name, render):
@@ -205,6 +226,7 @@ def build(source, frames: int | None = None, overrides=(), allow_empty: bool = F
         size = limits.object_size(obj)
         if size is not None:
             budget.add(f"{name}: [[object]] #{i + 1}", *size)
+    _check_names(name, spec["object"])
     bodies = [build_object(f"{name}: [[object]] #{i + 1}", obj, base, budget) for i, obj in enumerate(spec["object"])]
     colliders = _colliders(name, spec)
     fields = _fields(name, spec)
@@ -212,6 +234,6 @@ def build(source, frames: int | None = None, overrides=(), allow_empty: bool = F
                    extra_forces=[f for f in fields if f.mode == "force"], flows=[f for f in fields if f.mode == "drag"],
                    colliders=colliders)
     _limits_and_scripts(name, spec, asm)
-    _schedule_events(name, asm.system, asm.layout, spec["event"])
+    _schedule_events(name, asm.system, asm.layout, spec["event"], frames / fps)
     return Scene(name, hashlib.sha256(raw).hexdigest(), spec, asm.system, asm.layout, colliders, fps, int(frames),
                  float(sim["dt"]), sim["integrator"])
