@@ -180,6 +180,8 @@ _SIMULATED_OUTPUT = ("mesh_series", "render", "usd", "report")  # [output] keys 
 
 
 def _cmd_render(args) -> int:
+    from .journal import Journal
+    from .output import json_bytes
     from .render import render_run
     from .rundir import RunFolder
     from .scene import build
@@ -204,8 +206,13 @@ def _cmd_render(args) -> int:
                 raise SceneError("--set", f"'{path}': hairsim render sets only render.KEY or output.width, "
                                           "output.height and output.video (the rest needs a new run)")
         scene = build(scene_path, frames=1, overrides=tuple((p, v) for p, v in saved) + looks)
+        folder.remove_stale_temps()
+        if folder.read("journal.jsonl") is not None:  # the frames are the ones the run wrote
+            Journal.read(folder).verify()
         video = args.video or scene.spec["output"]["video"]
         files = render_run(out, scene, scene.spec["render"], scene.spec["output"], video, write=folder.write)
+        summary["files"] = sorted(set(summary.get("files") or []) | set(files))  # what --overwrite removes
+        folder.write("summary.json", json_bytes(summary))
     print(f"rendered {len([f for f in files if f.endswith('.png')])} frames" +
           (f" and video.{video}" if video != "none" else "") + f" in {out}")
     return EXIT_OK
@@ -315,6 +322,13 @@ def build_parser() -> argparse.ArgumentParser:
                   "report": _cmd_report})
 
 
+def _unraisable(hook) -> None:
+    """An exception in a finaliser gets one line, not a traceback; an OS error there (a
+    video encoder flushing onto the full disk whose error was just reported) none."""
+    if not isinstance(hook.exc_value, OSError):
+        _err(f"ignored while cleaning up: {type(hook.exc_value).__name__}: {hook.exc_value}")
+
+
 def _terminate(signum, frame):
     raise Terminated()
 
@@ -347,6 +361,7 @@ def main(argv=None) -> int:
             signal.signal(signal.SIGINT, signal.default_int_handler)
         except ValueError:  # not the main thread: signals are not ours to handle
             pass
+        sys.unraisablehook = _unraisable
         args = build_parser().parse_args(argv)
         return args.func(args)
     except (MeshError, SceneError, ValueError) as exc:

@@ -345,3 +345,22 @@ def test_a_full_disk_is_exit_4_and_the_summary_says_io_error(tmp_path):
             assert meshio.read(out / "mesh" / f"frame_{k:05d}.vtu").points.shape == (4, 3)
     finally:
         subprocess.run(["umount", str(disk)], capture_output=True)
+
+
+def test_render_lists_its_files_and_renders_only_the_frames_the_run_wrote(tmp_path):
+    out = tmp_path / "out"
+    assert hairsim("run", scene_file(tmp_path, frames=4), "--out", out, "--no-render", "--quiet").returncode == 0
+    (out / ".frames.x.tmp").write_text("left by a kill")
+    r = hairsim("render", out, "--video", "gif", "--set", "output.width=64", "--set", "output.height=48")
+    assert r.returncode == 0, r.stderr
+    files = json.loads((out / "summary.json").read_text())["files"]
+    assert {"video.gif", "frames/frame_00004.png"} <= set(files) and not (out / ".frames.x.tmp").exists()
+    (out / "mesh" / "frame_00004.vtu").write_bytes((out / "mesh" / "frame_00001.vtu").read_bytes())
+    r = hairsim("render", out)
+    assert r.returncode == 2 and "frame_00004.vtu" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    (out / "mesh" / "frame_00004.vtu").unlink()
+    pvd = (out / "sim.pvd").read_text().replace('file="mesh/frame_00004.vtu"', 'file="/etc/hostname"')
+    (out / "sim.pvd").write_text(pvd)
+    (out / "journal.jsonl").unlink()
+    r = hairsim("render", out)
+    assert r.returncode == 2 and "outside the run folder" in r.stderr

@@ -58,6 +58,8 @@ def load_series(out: Path) -> list:
             continue  # the objects are part 0; other parts (the colliders) are not rendered from files
         t, rel = t.group(1), rel.group(1)
         path = Path(out) / rel
+        if Path(rel).is_absolute() or ".." in Path(rel).parts:
+            raise MeshError(Path(out) / "sim.pvd", f"names a frame outside the run folder ({rel!r})")
         try:
             with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
                 mesh = meshio.read(path)  # meshio prints its own complaint before sys.exit
@@ -186,9 +188,16 @@ def write_video(path: Path, images, fps: float, kind: str) -> None:
                                         pixelformat="yuv420p", output_params=["-movflags", "+faststart"])
         else:
             writer = imageio.get_writer(tmp, format="GIF", mode="I", duration=1000.0 / fps, loop=0)
-        with writer:
+        try:
             for img in images:
                 writer.append_data(img)
+            writer.close()
+        except BaseException:
+            with contextlib.suppress(Exception):  # stop the encoder; the first error is the one reported
+                writer.close()
+            raise
+        finally:
+            writer.close = lambda: None  # else its __del__ closes again and prints a traceback
         os.chmod(tmp, 0o666 & ~output.umask())
         os.replace(tmp, path)
     except BaseException as exc:
