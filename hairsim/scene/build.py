@@ -128,6 +128,15 @@ def _limits_and_scripts(path, spec, asm):
             raise SceneError(where, f"motion: {exc}") from None
 
 
+def _scene_end(name, sim, frames: int, fps: float) -> float:
+    """The end of the scene's own run [s] (a --frames run may stop before its events)."""
+    try:
+        own = limits.frame_count(name, sim, None)
+    except SceneError:  # the scene gives no length of its own: the run's is the one
+        own = frames
+    return max(own, frames) / fps
+
+
 def _check_names(name, objects):
     """Object names are how --set and sweeps address an object (object.NAME.key): unique."""
     seen = {}
@@ -234,6 +243,6 @@ def build(source, frames: int | None = None, overrides=(), allow_empty: bool = F
                    extra_forces=[f for f in fields if f.mode == "force"], flows=[f for f in fields if f.mode == "drag"],
                    colliders=colliders)
     _limits_and_scripts(name, spec, asm)
-    _schedule_events(name, asm.system, asm.layout, spec["event"], frames / fps)
+    _schedule_events(name, asm.system, asm.layout, spec["event"], _scene_end(name, sim, frames, fps))
     return Scene(name, hashlib.sha256(raw).hexdigest(), spec, asm.system, asm.layout, colliders, fps, int(frames),
                  float(sim["dt"]), sim["integrator"])
