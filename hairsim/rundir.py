@@ -132,41 +132,25 @@ class RunFolder:
         """Rewrite an existing file in place (truncate, write, fsync): the fallback when
         the disk is too full for a temporary copy, since the file's own blocks are freed
         first. Not atomic; used only for a summary that would otherwise stay stale."""
-        d, name = self._dir(rel, create=False)
-        try:
-            fd = os.open(name, os.O_WRONLY | os.O_NOFOLLOW | os.O_CLOEXEC, dir_fd=d)
-            try:
-                _own_file(fd, self.path / rel)
-                os.ftruncate(fd, 0)
-                _write_all(fd, data)
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-        except OSError as exc:
-            raise OutputError(self.path / rel, exc.strerror or str(exc)) from None
+        self._in_place(rel, os.O_WRONLY, lambda fd: (os.ftruncate(fd, 0), _write_all(fd, data)))
 
     def append(self, rel: str, data: bytes) -> None:
         """Append ``data`` to ``DIR/rel`` and fsync it (the journal's commit point)."""
-        d, name = self._dir(rel, create=True)
-        try:
-            fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666,
-                         dir_fd=d)
-            try:
-                _own_file(fd, self.path / rel)
-                _write_all(fd, data)
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-        except OSError as exc:
-            raise OutputError(self.path / rel, exc.strerror or str(exc)) from None
+        self._in_place(rel, os.O_WRONLY | os.O_CREAT | os.O_APPEND, lambda fd: _write_all(fd, data), create=True)
 
     def truncate(self, rel: str, size: int) -> None:
-        d, name = self._dir(rel, create=False)
+        self._in_place(rel, os.O_WRONLY, lambda fd: os.ftruncate(fd, size))
+
+    def _in_place(self, rel: str, flags: int, change, create: bool = False) -> None:
+        """Open ``rel`` (never through a symlink or a hard link), ``change(fd)``, fsync."""
+        d, name = self._dir(rel, create=create)
+        if d is None:
+            raise OutputError(self.path / rel, "No such file or directory")
         try:
-            fd = os.open(name, os.O_WRONLY | os.O_NOFOLLOW | os.O_CLOEXEC, dir_fd=d)
+            fd = os.open(name, flags | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666, dir_fd=d)
             try:
                 _own_file(fd, self.path / rel)
-                os.ftruncate(fd, size)
+                change(fd)
                 os.fsync(fd)
             finally:
                 os.close(fd)
