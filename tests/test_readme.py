@@ -18,6 +18,7 @@ def test_readme_example_runs(capsys):
 
 
 def test_readme_quick_start_runs_as_written():
+    import shutil
     import subprocess
 
     root = Path(__file__).resolve().parents[1]
@@ -26,6 +27,7 @@ def test_readme_quick_start_runs_as_written():
     assert block, "the README lost its quick start"
     lines = [ln for ln in block.group(1).splitlines() if ln.strip()]
     assert lines[0] == "make demo" and any(ln.startswith(".venv/bin/hairsim run") for ln in lines)
+    shutil.rmtree(root / "out" / "chain", ignore_errors=True)  # as on a fresh clone
     for line in lines:
         r = subprocess.run(line, shell=True, cwd=root, capture_output=True, text=True, timeout=1800)
         assert r.returncode == 0, (line, r.stdout[-2000:], r.stderr[-2000:])
