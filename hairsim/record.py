@@ -61,19 +61,21 @@ class Writer:
             summary["totals_render_wall_s"] = self.render_wall_s
         return summary
 
-    def refresh(self, force: bool = True) -> dict:
-        """Rewrite summary.json (and sim.pvd) from the journal; returns the summary."""
-        summary = self.summary()
+    def refresh(self, force: bool = True) -> dict | None:
+        """Rewrite summary.json (and sim.pvd) from the journal and return the summary;
+        without ``force``, only when ``REFRESH_S`` has passed since the last time (else
+        None, and nothing is built)."""
         now = time.perf_counter()
-        if force or now - self._refreshed >= REFRESH_S:
-            if self.enabled:
-                entries = [(row["t"], rel, paraview.part_of(rel))
-                           for row, files in zip(self.journal.rows, self.journal.frame_files)
-                           for rel in files if rel.endswith(".vtu")]
-                self.write("sim.pvd", output.pvd_bytes(entries))
-                summary["files"] = sorted(self.journal.files() | self.extra)
-            self.folder.write("summary.json", output.json_bytes(summary))
-            self._refreshed = now
+        if not force and now - self._refreshed < REFRESH_S:
+            return None
+        if self.enabled:
+            entries = [(row["t"], rel, paraview.part_of(rel))
+                       for row, files in zip(self.journal.rows, self.journal.frame_files)
+                       for rel in files if rel.endswith(".vtu")]
+            self.write("sim.pvd", output.pvd_bytes(entries))
+        summary = self.summary()
+        self.folder.write("summary.json", output.json_bytes(summary))
+        self._refreshed = now
         return summary
 
     def commit(self, k: int, row: dict) -> None:
