@@ -17,7 +17,7 @@ import math
 
 from .errors import SceneError
 from .output import json_line
-from .rundir import RunFolder, digest
+from .rundir import RunFolder, digest, run_path
 
 JOURNAL = "journal.jsonl"
 
@@ -128,8 +128,6 @@ def _row_ok(row, rows: list) -> bool:
 
 
 def _file_ok(rel, record) -> bool:
-    parts = rel.split("/") if isinstance(rel, str) else []
-    return (1 <= len(parts) <= 2 and all(p not in ("", ".", "..") and "\\" not in p for p in parts)
-            and isinstance(record, list) and len(record) == 2 and type(record[0]) is int
+    return (run_path(rel) and isinstance(record, list) and len(record) == 2 and type(record[0]) is int
             and isinstance(record[1], str))
 

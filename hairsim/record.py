@@ -20,7 +20,7 @@ import numpy as np
 from . import output, paraview
 from .errors import SceneError
 from .journal import JOURNAL, Journal
-from .rundir import SUBDIRS, RunFolder
+from .rundir import RunFolder, run_path
 
 CHECKPOINT = "checkpoint.npz"
 
@@ -131,13 +131,7 @@ def _previous_files(folder: RunFolder) -> set[str]:
             names.update(f for f in json.loads(line).get("files", {}) if isinstance(f, str))
         except (ValueError, AttributeError):
             pass
-    return {n for n in names if _run_path(n)}
-
-
-def _run_path(rel: str) -> bool:
-    parts = rel.split("/")
-    return 1 <= len(parts) <= 2 and all(p not in ("", ".", "..") for p in parts) and (len(parts) == 1 or
-                                                                                       parts[0] in SUBDIRS)
+    return {n for n in names if run_path(n)}
 
 
 def arrays_digest(arrays: dict) -> str:

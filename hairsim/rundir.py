@@ -215,9 +215,9 @@ class RunFolder:
     def _dir(self, rel: str, create: bool):
         """(directory fd, file name) for ``rel`` = NAME or SUB/NAME; (None, name) when
         SUB does not exist and ``create`` is false."""
-        parts = rel.split("/")
-        if len(parts) > 2 or any(p in ("", ".", "..") for p in parts):
+        if not run_path(rel):
             raise OutputError(self.path / rel, "not a run-folder path")
+        parts = rel.split("/")
         if len(parts) == 1:
             return self._root, parts[0]
         sub, name = parts
@@ -241,6 +241,14 @@ class RunFolder:
         fd = self._subdirs.pop(sub, None)
         if fd is not None:
             os.close(fd)
+
+
+def run_path(rel) -> bool:
+    """A name a run writes: NAME, or SUB/NAME with SUB one of ``SUBDIRS`` (no empty,
+    '.' or '..' part, no backslash): what the folder, the journal and --overwrite accept."""
+    parts = rel.split("/") if isinstance(rel, str) else []
+    return (1 <= len(parts) <= 2 and all(p not in ("", ".", "..") and "\\" not in p for p in parts)
+            and (len(parts) == 1 or parts[0] in SUBDIRS))
 
 
 def _take_lock(root: int, where: str) -> int:
