@@ -181,7 +181,7 @@ _SIMULATED_OUTPUT = ("mesh_series", "render", "usd", "report")  # [output] keys 
 
 def _cmd_render(args) -> int:
     from .journal import Journal
-    from .output import json_bytes
+    from .record import list_files
     from .render import render_run
     from .rundir import RunFolder
     from .scene import build
@@ -211,8 +211,7 @@ def _cmd_render(args) -> int:
             Journal.read(folder).verify()
         video = args.video or scene.spec["output"]["video"]
         files = render_run(out, scene, scene.spec["render"], scene.spec["output"], video, write=folder.write)
-        summary["files"] = sorted(set(summary.get("files") or []) | set(files))  # what --overwrite removes
-        folder.write("summary.json", json_bytes(summary))
+        list_files(folder, summary, files)
     print(f"rendered {len([f for f in files if f.endswith('.png')])} frames" +
           (f" and video.{video}" if video != "none" else "") + f" in {out}")
     return EXIT_OK

@@ -103,6 +103,12 @@ class Writer:
         self.extra.add(JOURNAL)
 
 
+def list_files(folder: RunFolder, summary: dict, files) -> None:
+    """Add ``files`` to a saved run's summary (what --overwrite removes later) and write it."""
+    folder.write("summary.json", output.json_bytes({**summary, "files": sorted(set(summary.get("files") or [])
+                                                                                | set(files))}))
+
+
 def prepare(folder: RunFolder, overwrite: bool) -> None:
     """A fresh run's folder: empty, or (with --overwrite) cleared of the previous run's
     files only. Temporary files a killed process left are removed in any case."""

@@ -64,6 +64,7 @@ def export_folder(out, target=None) -> Path:
     """``hairsim export DIR --usd FILE``: the USD stage of the saved run in DIR, written to
     FILE (default DIR/sim.usdc; inside DIR through the locked run folder, and listed in
     the summary's ``files``). A folder that is not a finished hairsim run is a SceneError."""
+    from .record import list_files
     from .rundir import RunFolder
     from .scene import build
 
@@ -81,8 +82,7 @@ def export_folder(out, target=None) -> Path:
         data = stage_bytes(scene, load_series(out), target.suffix)
         if target.resolve().parent == out.resolve():
             folder.write(target.name, data)
-            files = sorted(set(summary.get("files", [])) | {target.name})
-            folder.write("summary.json", output.json_bytes({**summary, "files": files}))
+            list_files(folder, summary, [target.name])
         else:
             output.atomic_write(target, data)
     return target
