@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import collide
+from . import collide, selfcollide
 from ._jit import njit
 from .control import Scripts, ScriptsPacked
 from .forces import Gravity, MouseSprings, PythonForces, Springs, is_builtin
@@ -38,6 +38,7 @@ class Flags(NamedTuple):
     fuse: int  # index of the force that can fuse symplectic Euler's update, or -1
     fuse_uses_f: bool  # with fuse: some other force (not a uniform acceleration) adds into f
     energy_known: bool  # no force or collider does work from outside (the energy check applies)
+    has_self_contact: bool  # some object collides with itself and the others (``selfcollide``)
 
 
 class ModelPacked(NamedTuple):
@@ -51,6 +52,7 @@ class ModelPacked(NamedTuple):
     colliders: collide.ColliderModel
     scripts: ScriptsPacked
     limits: Limits
+    self_contact: selfcollide.SelfContactPacked
     flags: Flags
 
 
@@ -79,6 +81,8 @@ class Model:
         self.scripts = Scripts()
         self.strain_limits = None
         self.collision_skip = (0, 0)  # particles lo <= i < hi do not collide (virtual ones)
+        self.self_contact = []  # (triangles, segments, thickness, friction) per self-colliding object
+        self._self_rest = np.zeros((0, 3))
         self._attached = []  # (i, j, rest, ks, kd)
         self._mouse = {}  # particle -> (ks, kd, times, targets)
         self._packed, self._packed_n = None, -1
@@ -144,6 +148,18 @@ class Model:
         self.strain_limits = tuple(np.ascontiguousarray(a) for a in parts)
         self.changed()
 
+    def add_self_contact(self, triangles, segments, thickness: float, friction: float, x_rest) -> None:
+        """Let the triangles (k, 3) and segments (s, 2) of one object (global indices) collide
+        with themselves and with every other such object (``selfcollide``): ``thickness`` [m],
+        Coulomb ``friction``; ``x_rest`` (n, 3) the rest positions (pairs closer than the
+        thickness at rest are mesh neighbours and never collide)."""
+        if not (thickness > 0 and friction >= 0):
+            raise ValueError("self contact needs thickness > 0 and friction >= 0")
+        self.self_contact.append((np.asarray(triangles, np.int64).reshape(-1, 3),
+                                  np.asarray(segments, np.int64).reshape(-1, 2), float(thickness), float(friction)))
+        self._self_rest = np.array(x_rest, dtype=np.float64).reshape(-1, 3)
+        self.changed()
+
     # -- the forces as evaluated ------------------------------------------------------------
     @property
     def attached(self) -> Springs:
@@ -189,9 +205,10 @@ class Model:
         limits = Limits(*self.strain_limits) if self.strain_limits is not None else _NO_LIMITS
         flags = Flags(bool(self.colliders), bool(self.scripts), self.strain_limits is not None,
                       any(getattr(f, "velocity_dependent", True) for f in forces) or bool(self.colliders), fuse, uses_f,
-                      self._energy_known(forces))
+                      self._energy_known(forces), bool(self.self_contact))
         self._packed = ModelPacked(tuple(packed), allocate(cat["point"], cat["pair"], cat["rank"]),
-                                   collide.pack(self.colliders, self.collision_skip), self.scripts.pack(), limits, flags)
+                                   collide.pack(self.colliders, self.collision_skip), self.scripts.pack(), limits,
+                                   selfcollide.pack(self.self_contact, self._self_rest), flags)
         self._packed_n = n
         self._python_group = forces[-1] if isinstance(forces[-1], PythonForces) else None  # keeps it alive
         return self._packed

@@ -152,9 +152,12 @@ def _simulate(scene, integrator, writer: Writer, start, stable, opts):
                            previous=writer.journal.rows[-1], frame_dt=frame_dt)
             entry = _frame_entry(system, substeps, wall, strain)
             if not integrator.explicit:
-                cg, residual, capped, newton, extra = system.stats
+                cg, residual, capped, newton, extra = system.stats[:5]
                 entry.update(cg_iterations=int(cg), solver_iterations=int(cg), newton_iterations=int(newton),
                              solver_residual=float(residual), capped_solves=int(capped), extra_substeps=int(extra))
+            if system.model.self_contact:
+                ccd, zones, gave_up = system.stats[5:8]
+                entry.update(ccd_passes=int(ccd), zone_passes=int(zones), zones_gave_up=int(gave_up))
             with _commit_atomically():
                 writer.commit(k, entry)
                 writer.refresh(force=False)

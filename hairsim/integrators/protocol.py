@@ -35,7 +35,7 @@ import numpy as np
 from numba.extending import overload
 
 from .._jit import OVERLOAD_OPTIONS, Dispatch, njit
-from .. import collide
+from .. import collide, selfcollide
 from ..control import apply_scripts
 from ..forces.protocol import each_accumulate, each_energy
 from ..strain_limit import limit_strain
@@ -45,9 +45,11 @@ FINISH = Dispatch("finish")
 HALVINGS = Dispatch("halvings")
 
 #: stats slots: CG iterations, the largest final relative residual, capped solves, Newton
-#: iterations, substeps added by the energy check's halving
-ITERATIONS, RESIDUAL, CAPPED, NEWTON, EXTRA = 0, 1, 2, 3, 4
-N_STATS = 5
+#: iterations, substeps added by the energy check's halving; self-collision's passes of
+#: continuous detection that found collisions, impact-zone passes, and substeps whose
+#: impact zones gave up (``selfcollide.resolve``)
+ITERATIONS, RESIDUAL, CAPPED, NEWTON, EXTRA, CCD, ZONES, GAVE_UP = 0, 1, 2, 3, 4, 5, 6, 7
+N_STATS = 8
 ROUNDING = 64.0 * 2.220446049250313e-16  # energy changes below this times the energy's size are noise
 SCRIPT_SLACK = 0.5  # of the scripted particles' work (trapezoid rule): measured need on a lifted stiff chain
 
@@ -147,10 +149,13 @@ def _controlled_work(x0, x1, f0, f1, inv_mass):
 @njit
 def run_frame(model, integ, work, x, v, m, inv_mass, t0, h, nsub, stats):
     """``nsub`` substeps of length h from t0: scripted particles follow their tracks, the
-    integrator steps, then strain limits, scripts and collisions (last, so that nothing
-    ends a substep inside a collider) close each substep."""
+    integrator steps, then strain limits, scripts, collisions and self-collision close each
+    substep (self-collision last: it sees every other change to the substep's motion, so
+    that no intersection is created)."""
     forces, colliders, blocks, flags = model.forces, model.colliders, model.blocks, model.flags
-    scripts, lim = model.scripts, model.limits
+    scripts, lim, self_contact = model.scripts, model.limits, model.self_contact
+    contact_stats = stats[CCD:GAVE_UP + 1]
+    contact_lists = selfcollide.no_lists()  # rebuilt at each frame's start: resumed runs match
     x_prev = np.empty_like(x)
     depth = halvings(integ) if flags.energy_known else 0
     n_save = x.shape[0] if depth > 0 else 0
@@ -174,6 +179,7 @@ def run_frame(model, integ, work, x, v, m, inv_mass, t0, h, nsub, stats):
                     _controlled_forces(forces, x, v, m, inv_mass, tau, f_save)
             if flags.has_colliders:
                 colliders.col_h[0] = dt  # contact friction caps by the substep length
+            if flags.has_colliders or flags.has_self_contact:
                 x_prev[:] = x  # the segment each particle travels, for collision detection
             step(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, tau, dt, stats)
             if flags.has_strain_limit:
@@ -182,6 +188,9 @@ def run_frame(model, integ, work, x, v, m, inv_mass, t0, h, nsub, stats):
                 apply_scripts(scripts, x, v, tau + dt)
             if flags.has_colliders:
                 collide.collide(colliders, x_prev, x, v, inv_mass, tau, tau + dt)
+            if flags.has_self_contact:
+                contact_lists = selfcollide.resolve(self_contact, contact_lists, x_prev, x, v, inv_mass, dt,
+                                                    contact_stats)
             finish(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, tau + dt, dt, stats)
             if depth > 0:
                 # potentials at tau, so that explicitly time-dependent ones (gusts) count as work

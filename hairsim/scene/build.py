@@ -103,8 +103,33 @@ def _colliders(path, spec):
     return colliders
 
 
+#: self-collision defaults: thickness [m] and Coulomb coefficient
+THICKNESS, SELF_FRICTION = 0.005, 0.3
+
+
+def _self_contact(path, spec, asm):
+    """The self-collision of every object with ``self_collision = true``."""
+    system, layout = asm.system, asm.layout
+    for b, (body, obj) in enumerate(zip(layout.bodies, spec["object"])):
+        where = f"{path}: [[object]] #{b + 1}"
+        if not obj["self_collision"]:
+            for key in ("thickness", "self_friction"):
+                if obj[key] is not None:
+                    raise SceneError(where, f"key '{key}' needs self_collision = true")
+            continue
+        if body.kind not in ("cloth", "hair"):
+            raise SceneError(where, f"key 'self_collision' is for cloth and hair, not {body.kind}")
+        g = layout.global_index(b, np.arange(body.n))
+        tris, lines = body.cells.get("triangle", np.zeros((0, 3), np.int64)), body.cells.get("line", np.zeros((0, 2),
+                                                                                                         np.int64))
+        system.model.add_self_contact(g[tris], g[lines], THICKNESS if obj["thickness"] is None else obj["thickness"],
+                                      SELF_FRICTION if obj["self_friction"] is None else obj["self_friction"],
+                                      system.state.x)
+
+
 def _limits_and_scripts(path, spec, asm):
     system, layout = asm.system, asm.layout
+    _self_contact(path, spec, asm)
     for b, (body, obj) in enumerate(zip(layout.bodies, spec["object"])):
         g = layout.global_index(b, np.arange(body.n))
         if obj["strain_limit"] is not None:

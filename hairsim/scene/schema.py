@@ -127,6 +127,13 @@ OBJECT = {
                 "\"roots\" (hair) or { box = [[x0,y0,z0],[x1,y1,z1]] }", table=NAIL_BOX),
     "strain_limit": Key(NUMBER, None, "", "maximum edge stretch, e.g. 0.1 for 10% (position correction after "
                         "each substep)", positive),
+    "self_collision": Key(bool, False, "", "cloth and hair: collide with itself and with every other object that "
+                          "has it (vertex-triangle and edge-edge repulsion with friction, continuous detection "
+                          "and impact zones after each substep, Bridson et al. 2002)"),
+    "thickness": Key(NUMBER, None, "m", "with `self_collision`: the collision thickness, the cloth's or twice a "
+                     "strand's collision radius (default 0.005)", positive),
+    "self_friction": Key(NUMBER, None, "", "with `self_collision`: the Coulomb coefficient between contacts "
+                         "(default 0.3)", non_negative),
     "transform": Key(dict, None, "", "{ translate = [x,y,z], rotate = [deg about x, y, z], scale = s } applied "
                      "to the mesh (scale, then rotate, then translate)", table=TRANSFORM),
     "velocity": Key(list, None, "m/s", "initial velocity of every particle", vec3),
