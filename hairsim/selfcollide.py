@@ -648,6 +648,21 @@ def _boxes_meet(x0, u, h, ids, m, half_a, half_b):
     return True
 
 
+@njit(inline="always")
+def _oriented(n, n0, side, u, ids, w):
+    """The contact normal n (at the time of contact) pointed the way the pair's relative
+    position sum_q w_q x_q started, which is side . n0 along the start normal n0; if they
+    started coplanar, against their approach."""
+    start = _dot(side, n0)
+    if start != 0.0 and _dot(n, n0) != 0.0:
+        if (start > 0.0) != (_dot(n, n0) > 0.0):
+            return _scale(n, -1.0)
+        return n
+    if _dot(_relative(u, ids, w), n) > 0.0:
+        return _scale(n, -1.0)
+    return n
+
+
 @njit
 def _ccd_point_triangle(sc, k, j, x0, u, h, roots):
     """(collides, time, weights, normal) of point k and triangle j over the substep."""
@@ -669,9 +684,8 @@ def _ccd_point_triangle(sc, k, j, x0, u, h, roots):
         n, area = _unit(_cross(_sub(xb, xa_), _sub(xc, xa_)))
         if area == 0.0:
             continue
-        if _dot(e3, n) < 0.0:  # the side the point started on
-            n = _scale(n, -1.0)
-        return True, roots[r], (1.0, -wa, -wb, -wc), n
+        w = (1.0, -wa, -wb, -wc)
+        return True, roots[r], w, _oriented(n, _cross(e1, e2), e3, u, (p, a, b, c), w)
     return none
 
 
@@ -694,14 +708,14 @@ def _ccd_edge_edge(sc, k, j, x0, u, h, roots):
         if _dot(gap, gap) > (TOUCH * thick) ** 2:
             continue
         n, size = _unit(_cross(_sub(pa1, pa0), _sub(pb1, pb0)))
-        start = _sub(_lerp(_row(x0, a0), _row(x0, a1), s), _lerp(_row(x0, b0), _row(x0, b1), t))
-        if size == 0.0:  # parallel: the direction they started apart in
-            n, size = _unit(start)
+        w = (1.0 - s, s, t - 1.0, -t)
+        if size == 0.0:  # parallel at contact: the direction they started apart in
+            n, size = _unit(_sub(_lerp(_row(x0, a0), _row(x0, a1), s), _lerp(_row(x0, b0), _row(x0, b1), t)))
             if size == 0.0:
                 continue
-        if _dot(start, n) < 0.0:
-            n = _scale(n, -1.0)
-        return True, roots[r], (1.0 - s, s, t - 1.0, -t), n
+            return True, roots[r], w, n
+        # (a - b) . n0 = -(b0 - a0) . n0 at the start: a starts on the side -e3 . n0
+        return True, roots[r], w, _oriented(n, _cross(e1, e2), _scale(e3, -1.0), u, (a0, a1, b0, b1), w)
     return none
 
 
