@@ -7,13 +7,15 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench import implicit_cost, large_steps, scaling, scenes, sweep, throughput, under_load, work_precision  # noqa: E402,E501
+from bench import (implicit_cost, large_steps, scaling, scenes, self_collision, sweep, throughput,  # noqa: E402
+                   under_load, work_precision)
 
 
 def main():
     throughput.main([])
     implicit_cost.main([])
     large_steps.main([])
+    self_collision.main([])
     scaling.main([])
     sweep.main([])
     scenes.main([])

@@ -707,13 +707,18 @@ def _ccd_edge_edge(sc, k, j, x0, u, h, roots):
         gap = _sub(_lerp(pa0, pa1, s), _lerp(pb0, pb1, t))
         if _dot(gap, gap) > (TOUCH * thick) ** 2:
             continue
-        n, size = _unit(_cross(_sub(pa1, pa0), _sub(pb1, pb0)))
         w = (1.0 - s, s, t - 1.0, -t)
-        if size == 0.0:  # parallel at contact: the direction they started apart in
-            n, size = _unit(_sub(_lerp(_row(x0, a0), _row(x0, a1), s), _lerp(_row(x0, b0), _row(x0, b1), t)))
-            if size == 0.0:
-                continue
+        # the direction they started apart in (between the closest points at the start):
+        # for crossing edges it is their common normal, for nearly parallel ones (strands
+        # side by side) the only direction that separates them
+        xa0, xa1, xb0, xb1 = _row(x0, a0), _row(x0, a1), _row(x0, b0), _row(x0, b1)
+        s0, t0 = closest_on_segments(xa0, xa1, xb0, xb1)
+        n, size = _unit(_sub(_lerp(xa0, xa1, s0), _lerp(xb0, xb1, t0)))
+        if size > 0.0:
             return True, roots[r], w, n
+        n, size = _unit(_cross(_sub(pa1, pa0), _sub(pb1, pb0)))
+        if size == 0.0:
+            continue
         # (a - b) . n0 = -(b0 - a0) . n0 at the start: a starts on the side -e3 . n0
         return True, roots[r], w, _oriented(n, _cross(e1, e2), _scale(e3, -1.0), u, (a0, a1, b0, b1), w)
     return none
@@ -730,14 +735,19 @@ def _collisions(sc, pt_pairs, ee_pairs, x0, u, v, inv_mass, h, respond, hits):
         pairs = pt_pairs if family == 0 else ee_pairs
         for q in range(pairs.shape[0]):
             k, j = pairs[q, 0], pairs[q, 1]
+            # only pairs whose swept boxes come within the touching distance can touch
             if family == 0:
-                hit, tc, w, n = _ccd_point_triangle(sc, k, j, x0, u, h, roots)
                 ids = (sc.points[k], sc.tris[j, 0], sc.tris[j, 1], sc.tris[j, 2])
+                if not _boxes_meet(x0, u, h, ids, 1, TOUCH * sc.point_half[k], TOUCH * sc.tri_half[j]):
+                    continue
+                hit, tc, w, n = _ccd_point_triangle(sc, k, j, x0, u, h, roots)
                 thick = sc.point_half[k] + sc.tri_half[j]
                 mu = 0.5 * (sc.point_mu[k] + sc.tri_mu[j])
             else:
-                hit, tc, w, n = _ccd_edge_edge(sc, k, j, x0, u, h, roots)
                 ids = (sc.edges[k, 0], sc.edges[k, 1], sc.edges[j, 0], sc.edges[j, 1])
+                if not _boxes_meet(x0, u, h, ids, 2, TOUCH * sc.edge_half[k], TOUCH * sc.edge_half[j]):
+                    continue
+                hit, tc, w, n = _ccd_edge_edge(sc, k, j, x0, u, h, roots)
                 thick = sc.edge_half[k] + sc.edge_half[j]
                 mu = 0.5 * (sc.edge_mu[k] + sc.edge_mu[j])
             if not hit:

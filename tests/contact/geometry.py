@@ -73,24 +73,42 @@ def segment_pairs_distance(x: np.ndarray, segs: np.ndarray, group: np.ndarray, r
     return pairs, np.linalg.norm(gap, axis=1), s, t
 
 
-def crossings(x0: np.ndarray, x1: np.ndarray, segs: np.ndarray, group: np.ndarray, reach: float) -> int:
-    """Pairs of segments of different groups that passed through each other between two
-    states: the sign of their tetrahedron's volume flipped while their closest points
-    stayed inside both segments, and they are within ``reach`` at both states."""
-    pairs0, d0, s0, t0 = segment_pairs_distance(x0, segs, group, reach)
-    if not len(pairs0):
+def _segment_distance(p1, q1, p2, q2):
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    aa, ee = np.einsum("ij,ij->i", d1, d1), np.einsum("ij,ij->i", d2, d2)
+    bb, cc, ff = np.einsum("ij,ij->i", d1, d2), np.einsum("ij,ij->i", d1, r), np.einsum("ij,ij->i", d2, r)
+    den = aa * ee - bb * bb
+    s = np.clip(np.where(den > 1e-14 * aa * ee, (bb * ff - cc * ee) / np.where(den > 0, den, 1), 0.0), 0, 1)
+    t = (bb * s + ff) / ee
+    s = np.where(t < 0, np.clip(-cc / aa, 0, 1), np.where(t > 1, np.clip((bb - cc) / aa, 0, 1), s))
+    t = np.clip(t, 0, 1)
+    return np.linalg.norm((p1 + s[:, None] * d1) - (p2 + t[:, None] * d2), axis=1)
+
+
+def crossings(x0: np.ndarray, x1: np.ndarray, segs: np.ndarray, group: np.ndarray, reach: float,
+              touch: float) -> int:
+    """Pairs of segments of different groups that pass through each other when every
+    particle moves on the straight line from x0 to x1: at a time the four ends are
+    coplanar (the real roots of the cubic, by numpy from four samples) the segments are
+    closer than ``touch``. Only pairs within ``reach`` at x0 are tested."""
+    pairs, _, _, _ = segment_pairs_distance(x0, segs, group, reach)
+    if not len(pairs):
         return 0
-    def volume(x, pairs):
-        a0, a1 = x[segs[pairs[:, 0], 0]], x[segs[pairs[:, 0], 1]]
-        b0, b1 = x[segs[pairs[:, 1], 0]], x[segs[pairs[:, 1], 1]]
-        return np.einsum("ij,ij->i", np.cross(a1 - a0, b1 - b0), b0 - a0)
-    inner = lambda s, t: (s > 0) & (s < 1) & (t > 0) & (t < 1)
-    key = {tuple(p): k for k, p in enumerate(pairs0)}
-    pairs1, d1, s1, t1 = segment_pairs_distance(x1, segs, group, reach)
-    both = [(key[tuple(p)], k) for k, p in enumerate(pairs1) if tuple(p) in key]
-    if not both:
-        return 0
-    i0, i1 = np.array(both).T
-    v0, v1 = volume(x0, pairs0[i0]), volume(x1, pairs1[i1])
-    flip = (np.sign(v0) != np.sign(v1)) & inner(s0[i0], t0[i0]) & inner(s1[i1], t1[i1])
-    return int(flip.sum())
+    a0, a1, b0, b1 = segs[pairs[:, 0], 0], segs[pairs[:, 0], 1], segs[pairs[:, 1], 0], segs[pairs[:, 1], 1]
+    at = lambda i, t: x0[i] + t * (x1[i] - x0[i])  # noqa: E731
+    ts = np.array([0.0, 1 / 3, 2 / 3, 1.0])
+    f = np.stack([np.einsum("ij,ij->i", np.cross(at(a1, t) - at(a0, t), at(b1, t) - at(b0, t)), at(b0, t) - at(a0, t))
+                  for t in ts], axis=1)
+    coeffs = np.linalg.solve(np.vander(ts, 4), f.T).T
+    count = 0
+    for k in range(len(pairs)):
+        c = coeffs[k]
+        if not np.any(c):
+            continue
+        roots = np.roots(np.trim_zeros(c, "f"))
+        for t in roots[(np.abs(roots.imag) < 1e-9) & (roots.real >= 0) & (roots.real <= 1)].real:
+            d = _segment_distance(at(a0[k:k + 1], t), at(a1[k:k + 1], t), at(b0[k:k + 1], t), at(b1[k:k + 1], t))
+            if d[0] < touch:
+                count += 1
+                break
+    return count
