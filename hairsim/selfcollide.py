@@ -71,13 +71,12 @@ class SelfContactPacked(NamedTuple):
     edge_half: np.ndarray
     edge_mu: np.ndarray
     edge_rest: np.ndarray  # (E, 2, 3)
-    interval: float  # [s] the longest motion filtered as one (a block of substeps)
 
 
 def empty() -> SelfContactPacked:
     z, zi = np.zeros(0), np.zeros(0, np.int64)
     return SelfContactPacked(zi, zi, z, z, np.zeros((0, 3)), np.zeros((0, 3), np.int64), zi, z, z,
-                             np.zeros((0, 3, 3)), np.zeros((0, 2), np.int64), zi, z, z, np.zeros((0, 2, 3)), 0.0)
+                             np.zeros((0, 3, 3)), np.zeros((0, 2), np.int64), zi, z, z, np.zeros((0, 2, 3)))
 
 
 def _unique_edges(tris: np.ndarray) -> np.ndarray:
@@ -85,11 +84,10 @@ def _unique_edges(tris: np.ndarray) -> np.ndarray:
     return np.unique(e, axis=0) if len(e) else np.zeros((0, 2), np.int64)
 
 
-def pack(objects, x_rest: np.ndarray, interval: float = 0.0) -> SelfContactPacked:
+def pack(objects, x_rest: np.ndarray) -> SelfContactPacked:
     """The packed self-contact of ``objects``: (triangles (T, 3), segments (S, 2), thickness
     [m], friction) per object, in global particle indices; ``x_rest`` (n, 3) the rest
-    positions; ``interval`` [s] the longest block of substeps filtered as one (0: every
-    substep)."""
+    positions."""
     if not objects:
         return empty()
     pts, tri, edg = [], [], []
@@ -114,7 +112,7 @@ def pack(objects, x_rest: np.ndarray, interval: float = 0.0) -> SelfContactPacke
                              tris, cat(tri, 1, np.int64, ()), cat(tri, 2, np.float64, ()), cat(tri, 3, np.float64, ()),
                              np.ascontiguousarray(x_rest[tris]),
                              edges, cat(edg, 1, np.int64, ()), cat(edg, 2, np.float64, ()),
-                             cat(edg, 3, np.float64, ()), np.ascontiguousarray(x_rest[edges]), float(interval))
+                             cat(edg, 3, np.float64, ()), np.ascontiguousarray(x_rest[edges]))
 
 
 # -- 3-vectors as tuples (no allocation) -----------------------------------------------------
