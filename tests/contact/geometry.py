@@ -60,7 +60,12 @@ def segment_pairs_distance(x: np.ndarray, segs: np.ndarray, group: np.ndarray, r
     lo, hi = np.minimum(a, b) - reach, np.maximum(a, b) + reach
     pairs = _box_pairs(lo, hi, lo, hi)
     pairs = pairs[(pairs[:, 0] < pairs[:, 1]) & (group[pairs[:, 0]] != group[pairs[:, 1]])]
-    p1, q1, p2, q2 = a[pairs[:, 0]], b[pairs[:, 0]], a[pairs[:, 1]], b[pairs[:, 1]]
+    distance, s, t = _closest_segments(a[pairs[:, 0]], b[pairs[:, 0]], a[pairs[:, 1]], b[pairs[:, 1]])
+    return pairs, distance, s, t
+
+
+def _closest_segments(p1, q1, p2, q2):
+    """(distances, s, t) between segments p1 q1 and p2 q2, row by row (Ericson 5.1.9)."""
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     aa, ee = np.einsum("ij,ij->i", d1, d1), np.einsum("ij,ij->i", d2, d2)
     bb, cc, ff = np.einsum("ij,ij->i", d1, d2), np.einsum("ij,ij->i", d1, r), np.einsum("ij,ij->i", d2, r)
@@ -69,20 +74,7 @@ def segment_pairs_distance(x: np.ndarray, segs: np.ndarray, group: np.ndarray, r
     t = (bb * s + ff) / ee
     s = np.where(t < 0, np.clip(-cc / aa, 0, 1), np.where(t > 1, np.clip((bb - cc) / aa, 0, 1), s))
     t = np.clip(t, 0, 1)
-    gap = (p1 + s[:, None] * d1) - (p2 + t[:, None] * d2)
-    return pairs, np.linalg.norm(gap, axis=1), s, t
-
-
-def _segment_distance(p1, q1, p2, q2):
-    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    aa, ee = np.einsum("ij,ij->i", d1, d1), np.einsum("ij,ij->i", d2, d2)
-    bb, cc, ff = np.einsum("ij,ij->i", d1, d2), np.einsum("ij,ij->i", d1, r), np.einsum("ij,ij->i", d2, r)
-    den = aa * ee - bb * bb
-    s = np.clip(np.where(den > 1e-14 * aa * ee, (bb * ff - cc * ee) / np.where(den > 0, den, 1), 0.0), 0, 1)
-    t = (bb * s + ff) / ee
-    s = np.where(t < 0, np.clip(-cc / aa, 0, 1), np.where(t > 1, np.clip((bb - cc) / aa, 0, 1), s))
-    t = np.clip(t, 0, 1)
-    return np.linalg.norm((p1 + s[:, None] * d1) - (p2 + t[:, None] * d2), axis=1)
+    return np.linalg.norm((p1 + s[:, None] * d1) - (p2 + t[:, None] * d2), axis=1), s, t
 
 
 def crossings(x0: np.ndarray, x1: np.ndarray, segs: np.ndarray, group: np.ndarray, reach: float,
@@ -107,7 +99,7 @@ def crossings(x0: np.ndarray, x1: np.ndarray, segs: np.ndarray, group: np.ndarra
             continue
         roots = np.roots(np.trim_zeros(c, "f"))
         for t in roots[(np.abs(roots.imag) < 1e-9) & (roots.real >= 0) & (roots.real <= 1)].real:
-            d = _segment_distance(at(a0[k:k + 1], t), at(a1[k:k + 1], t), at(b0[k:k + 1], t), at(b1[k:k + 1], t))
+            d = _closest_segments(at(a0[k:k + 1], t), at(a1[k:k + 1], t), at(b0[k:k + 1], t), at(b1[k:k + 1], t))[0]
             if d[0] < touch:
                 count += 1
                 break
