@@ -77,7 +77,7 @@ def test_newton_reports_iterations_and_its_residual():
     system = _pendulum(1e6)
     integrator = get("implicit_euler", tol=1e-6)
     system.advance(H, H, integrator)
-    cg, residual, capped, newton, extra = system.stats
+    cg, residual, capped, newton, extra = system.stats[:5]
     assert newton >= 2 and cg >= newton  # a nonlinear step: more than one Newton iteration
     assert residual <= 1e-6 and capped == 0 and extra == 0
 
