@@ -21,6 +21,7 @@ import numpy as np
 from . import __version__, diagnose
 from . import scene as scene_mod
 from .errors import OutputError, SceneError, SimulationDiverged
+from .integrators.protocol import CCD, EXTRA, GAVE_UP, ZONES
 from . import record
 from .journal import JOURNAL, Journal
 from .output import json_bytes
@@ -152,11 +153,11 @@ def _simulate(scene, integrator, writer: Writer, start, stable, opts):
                            previous=writer.journal.rows[-1], frame_dt=frame_dt)
             entry = _frame_entry(system, substeps, wall, strain)
             if not integrator.explicit:
-                cg, residual, capped, newton, extra = system.stats[:5]
+                cg, residual, capped, newton, extra = system.stats[:EXTRA + 1]
                 entry.update(cg_iterations=int(cg), solver_iterations=int(cg), newton_iterations=int(newton),
                              solver_residual=float(residual), capped_solves=int(capped), extra_substeps=int(extra))
             if system.model.self_contact:
-                ccd, zones, gave_up = system.stats[5:8]
+                ccd, zones, gave_up = system.stats[CCD], system.stats[ZONES], system.stats[GAVE_UP]
                 entry.update(ccd_passes=int(ccd), zone_passes=int(zones), zones_gave_up=int(gave_up))
             with _commit_atomically():
                 writer.commit(k, entry)
