@@ -60,24 +60,32 @@ def _tilted(theta_deg, mu):
     return ball(0.0, [Plane(normal=normal, friction=mu)]), theta
 
 
-def test_static_friction_holds_on_a_slope():
+FRICTION_INTEGRATORS = ["symplectic_euler", "implicit_euler", "baraff_witkin", "selle"]
+
+
+@pytest.mark.parametrize("integrator", FRICTION_INTEGRATORS)
+def test_static_friction_holds_on_a_slope(integrator):
     system, theta = _tilted(20.0, mu=0.5)  # tan 20 deg = 0.364 < 0.5
     for _ in range(60):
-        system.advance(1 / 30, 1e-3, "symplectic_euler")
+        system.advance(1 / 30, 1e-3, integrator)
     assert np.abs(system.state.x[0]).max() < 1e-9
     assert np.abs(system.state.v[0]).max() < 1e-9
 
 
-def test_kinetic_friction_slides_at_g_sin_minus_mu_cos():
+@pytest.mark.parametrize("integrator", FRICTION_INTEGRATORS)
+def test_kinetic_friction_slides_at_g_sin_minus_mu_cos(integrator):
+    """Coulomb sliding: a = g (sin theta - mu cos theta) along the slope, for the collision
+    response of the explicit integrators and the friction filter of the implicit solves."""
     mu = 0.2
     system, theta = _tilted(30.0, mu)
     t_end = 1.0
     for _ in range(30):
-        system.advance(t_end / 30, 1e-4, "symplectic_euler")
+        system.advance(t_end / 30, 1e-4 if integrator == "symplectic_euler" else 1e-3, integrator)
     a = G * (np.sin(theta) - mu * np.cos(theta))
     travelled = np.linalg.norm(system.state.x[0])
     assert travelled == pytest.approx(0.5 * a * t_end**2, rel=0.02)
     assert np.linalg.norm(system.state.v[0]) == pytest.approx(a * t_end, rel=0.02)
+    assert abs(np.dot(system.state.x[0], (0.0, -np.sin(theta), np.cos(theta)))) < 1e-9  # on the plane
 
 
 @pytest.mark.parametrize("collider", [Plane(), Sphere(center=(0.0, 0.0, -0.5), radius=0.5)])

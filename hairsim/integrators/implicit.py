@@ -23,7 +23,8 @@ strongly damped than backward Euler itself (the error grows with stiffness x h^2
 ``Selle``: the semi-implicit springs of Selle, Lentine & Fedkiw 2008; see its docstring.
 
 Contact is part of every solve (``hairsim.contact``): particles resting on a collider
-are velocity constraints of the CG filter, with lagged Coulomb friction. All three report
+are velocity constraints of the CG filter, with Coulomb friction filtering the solved
+velocities by the constraints' normal impulses. All three report
 CG iterations, the final relative residual, the capped solves and Newton iterations.
 """
 
@@ -44,6 +45,7 @@ G_SCALE = 9.81  # m/s^2: the gravity impulse h g |m| is the smallest residual sc
 ARMIJO = 1e-4
 HALVINGS = 12
 CONTACT_ROUNDS = 4  # solves repeated with the particles that would end inside a collider
+FRICTION_ROUNDS = 2  # solves repeated with the friction decided (contact.friction)
 
 
 class ImplicitParams(NamedTuple):
@@ -67,7 +69,10 @@ class ImplicitWork(NamedTuple):
     xt: np.ndarray  # (n, 3) the line search's trial positions
     delta: np.ndarray  # (n, 3) the Newton direction
     zero: np.ndarray  # (n, 3) zeros
-    fric: np.ndarray  # (n, 3) sliding friction of the contacts
+    wall: np.ndarray  # (n, 3) the velocity of the collider each particle rests on
+    mu: np.ndarray  # (n,) its friction coefficient
+    fric: np.ndarray  # (n, 3) the sliding friction forces
+    normals: np.ndarray  # (n,) int64 the friction decisions (contact.friction)
     target: np.ndarray  # (n, 3) velocity change the contacts prescribe
     count: np.ndarray  # (n,) int64 constrained directions per particle
     normal: np.ndarray  # (n, 3, 3) the constrained directions
@@ -76,15 +81,16 @@ class ImplicitWork(NamedTuple):
 
 @njit
 def _forces(forces, colliders, flags, work, x, v, m, inv_mass, t, h, with_contacts):
-    """work.f = the forces at (x, v, t) plus the contacts' friction; ``with_contacts``:
-    find the contacts at this state first."""
+    """work.f = the forces at (x, v, t); ``with_contacts``: find the contacts at this
+    state first."""
     f = work.f
     f[:] = 0.0
     each_accumulate(forces, x, v, m, t, f)
     if flags.has_colliders:
         if with_contacts:
-            contact.begin(colliders, x, v, f, inv_mass, t, h, work.count, work.normal, work.target, work.fric)
-        f += work.fric
+            contact.begin(colliders, x, v, f, inv_mass, t, h, work.count, work.normal, work.target, work.wall,
+                          work.mu, work.fric, work.normals)
+        f += work.fric  # zero after begin: the sliding friction Newton's later iterates carry
 
 
 @njit
@@ -112,7 +118,8 @@ def _linear(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t,
         for c in range(3):
             base[i, c] = (hb * work.f[i, c] - work.ap[i, c]) if free[i] else 0.0
     h = 2.0 * hb if integ.selle else hb
-    for _ in range(CONTACT_ROUNDS + 1):
+    rounds, friction_rounds = 0, 0
+    while True:
         rhs[:] = base
         if flags.has_colliders:  # the constrained part of dv is known: solve for the rest
             pcg.product(blocks, m, True, hk, hb, target, work.ap, integ.plan)
@@ -123,8 +130,19 @@ def _linear(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t,
         if not flags.has_colliders:
             break
         dv += target
-        if not moves or contact.add_impacts(colliders, x, v, dv, inv_mass, t, h, work.count, work.normal,
-                                            target) == 0:
+        if moves and rounds < CONTACT_ROUNDS and contact.add_impacts(colliders, x, v, dv, inv_mass, t, h,
+                                                                     work.count, work.normal, target, work.wall,
+                                                                     work.mu) > 0:
+            rounds += 1
+            continue
+        if friction_rounds == FRICTION_ROUNDS:
+            break
+        friction_rounds += 1  # the constraints' impulse A dv - b decides the friction
+        impulse = work.ap
+        pcg.product(blocks, m, True, hk, hb, dv, impulse, integ.plan)
+        impulse -= base
+        if contact.friction(work.count, work.normals, work.normal, target, work.wall, work.mu, impulse, v, dv,
+                            inv_mass, hb, work.fric, base, hb) == 0:
             break
     return free
 
@@ -162,6 +180,7 @@ def _newton(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t,
         pcg.apply_filter(work.count, work.normal, dv)
         dv += work.target
     floor, residual, converged, rounds, it, budget = 0.0, 0.0, False, 0, 0, integ.newton
+    friction_rounds = 0
     while True:
         _move(x, v, x0, v0, dv, free, h)
         _forces(forces, colliders, flags, work, x, v, m, inv_mass, t + h, h, False)
@@ -173,11 +192,22 @@ def _newton(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t,
         residual = gn / ref
         converged = gn <= max(integ.tol * ref, floor)
         if converged or it == budget:
-            if (not flags.has_colliders or rounds == CONTACT_ROUNDS or
-                    contact.add_impacts(colliders, x0, v0, dv, inv_mass, t, h, work.count, work.normal,
-                                        work.target) == 0):
+            if not flags.has_colliders:
                 break
-            rounds += 1  # solve again with the new contacts, with a fresh budget of iterations
+            if rounds == CONTACT_ROUNDS or contact.add_impacts(colliders, x0, v0, dv, inv_mass, t, h, work.count,
+                                                               work.normal, work.target, work.wall, work.mu) == 0:
+                if friction_rounds == FRICTION_ROUNDS:
+                    break
+                friction_rounds += 1  # the constraints' impulse M dv - h f decides the friction
+                for i in range(x.shape[0]):
+                    for c in range(3):
+                        work.ap[i, c] = m[i] * dv[i, c] - h * work.f[i, c]
+                if contact.friction(work.count, work.normals, work.normal, work.target, work.wall, work.mu,
+                                    work.ap, v0, dv, inv_mass, h, work.fric, work.ap, 0.0) == 0:
+                    break
+            else:
+                rounds += 1
+            # solve again with the new contacts or friction, with a fresh budget of iterations
             budget = it + integ.newton
             pcg.apply_filter(work.count, work.normal, dv)
             dv += work.target
@@ -334,8 +364,9 @@ class ImplicitEuler:
 
     def workspace(self, model, n: int) -> ImplicitWork:
         z = lambda: np.zeros((n, 3))  # noqa: E731
-        return ImplicitWork(z(), z(), z(), z(), z(), z(), z(), z(), z(), z(), z(), z(), z(), np.zeros(n, np.int64),
-                            np.zeros((n, 3, 3)), pcg.workspace(n))
+        return ImplicitWork(z(), z(), z(), z(), z(), z(), z(), z(), z(), z(), z(), z(), np.zeros(n), z(),
+                            np.zeros(n, np.int64), z(), np.zeros(n, np.int64), np.zeros((n, 3, 3)),
+                            pcg.workspace(n))
 
 
 class BaraffWitkin(ImplicitEuler):

@@ -240,6 +240,56 @@ def _add_rank(lb, iperm, band, free, b, hk, hd, s):
             lb[a, k, 2, 2] += w * gq2 * gr2
 
 
+@pnjit
+def constrain(lb, perm, band, count, normal):
+    """In place, before ``factor``: the assembled band B -> S B S + (I - S), S the contact
+    filter (``count``, ``normal``: S_i = I - sum_q n_q n_q^T, 0 for three directions), so
+    that the factor inverts the filtered system CG solves and stays exact with contacts."""
+    for a in prange(lb.shape[0]):
+        i = perm[a]
+        for k in range(min(band, a) + 1):
+            j = perm[a - k]
+            if count[i] == 0 and count[j] == 0:
+                continue
+            blk = lb[a, k]
+            _project_rows(blk, count[i], normal[i])
+            _project_cols(blk, count[j], normal[j])
+            if k == 0 and count[i] >= 3:
+                for r in range(3):
+                    blk[r, r] = 1.0
+            elif k == 0:  # + (I - S_i) = sum_q n_q n_q^T
+                for q in range(count[i]):
+                    for r in range(3):
+                        for c in range(3):
+                            blk[r, c] += normal[i, q, r] * normal[i, q, c]
+
+
+@njit(inline="always")
+def _project_rows(blk, cnt, nrm):
+    """blk <- S blk."""
+    if cnt >= 3:
+        blk[:] = 0.0
+        return
+    for q in range(cnt):
+        for c in range(3):
+            a = nrm[q, 0] * blk[0, c] + nrm[q, 1] * blk[1, c] + nrm[q, 2] * blk[2, c]
+            for r in range(3):
+                blk[r, c] -= a * nrm[q, r]
+
+
+@njit(inline="always")
+def _project_cols(blk, cnt, nrm):
+    """blk <- blk S."""
+    if cnt >= 3:
+        blk[:] = 0.0
+        return
+    for q in range(cnt):
+        for r in range(3):
+            a = blk[r, 0] * nrm[q, 0] + blk[r, 1] * nrm[q, 1] + blk[r, 2] * nrm[q, 2]
+            for c in range(3):
+                blk[r, c] -= a * nrm[q, c]
+
+
 @njit
 def _chol3(s, out, inv):
     """Lower Cholesky factor of the 3 x 3 SPD block s and its inverse; False on a bad pivot."""

@@ -123,11 +123,14 @@ def _precondition(banded, pl, diag, free, r, z):
 
 
 @njit
-def _factor(blocks, mass, hk, hd, free, pl, diag):
-    """Factor the band (True), or fill the Jacobi diagonal (False)."""
+def _factor(blocks, mass, hk, hd, free, pl, diag, filtered, count, normal):
+    """Factor the band (True), or fill the Jacobi diagonal (False); ``filtered``: the band
+    of the filtered system S A S + (I - S)."""
     if pl.use_band:
         _band.start(pl.lb, pl.iperm, free, mass)
         _band.add_blocks(pl.lb, pl.iperm, pl.band, free, blocks, hk, hd, pl.groups)
+        if filtered:
+            _band.constrain(pl.lb, pl.perm, pl.band, count, normal)
         if _band.factor(pl.lb, pl.band, pl.linv, pl.chunks):
             return True
     diagonal(blocks, mass, hk, hd, diag)
@@ -149,7 +152,7 @@ def solve(blocks, mass, hk, hd, free, rhs, x, tol, max_iterations, pl, work, cou
             break
     if filtered:
         apply_filter(count, normal, rhs)
-    banded = _factor(blocks, mass, hk, hd, free, pl, diag)
+    banded = _factor(blocks, mass, hk, hd, free, pl, diag, filtered, count, normal)
     if banded and pl.exact and not filtered:  # one iteration solves it from zero, and the first product is saved
         x[:] = 0.0
         for i in range(n):
