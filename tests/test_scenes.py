@@ -1,4 +1,4 @@
-"""Every sample scene runs through the real CLI at a few frames, and its invariants hold; three
+"""Every sample scene runs through the real CLI at a few frames, and its invariants hold; four
 scenes run whole and do what their opening comments say, measured on the written meshes."""
 
 import json
@@ -50,11 +50,13 @@ def test_scene_runs_and_keeps_its_invariants(scene, tmp_path):
             assert d.min() > -1e-6, f"frame {k}: a particle is inside a collider by {-d.min():.3g} m"
 
 
-def run_whole(name, tmp_path):
-    """Run scenes/NAME.toml to its end as a user would; the frame times and the written points
-    (frames, particles, 3), read back from DIR/mesh/*.vtu."""
-    out = tmp_path / name
-    r = hairsim("run", ROOT / "scenes" / f"{name}.toml", "--out", out, "--no-render", "--threads", 1, "--quiet")
+def run_whole(name, tmp_path, timeout=900):
+    """Run scenes/NAME.toml (or the scene file NAME) to its end as a user would, into
+    tmp_path/STEM; the frame times and the written points (frames, particles, 3), read back
+    from its mesh/*.vtu."""
+    scene = Path(name) if isinstance(name, Path) else ROOT / "scenes" / f"{name}.toml"
+    out = tmp_path / scene.stem
+    r = hairsim("run", scene, "--out", out, "--no-render", "--threads", 1, "--quiet", timeout=timeout)
     assert r.returncode == 0, r.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed"
@@ -146,6 +148,31 @@ def test_the_demo_drapes_onto_the_floor(tmp_path):
     point, up = floor("demo")
     near = np.mean((x[-1] - point) @ up <= 0.01)
     assert near >= 0.15, f"{near:.1%} of the vertices end within 1 cm of the floor"
+
+
+def test_the_hair_falls_onto_the_head(tmp_path):
+    """hair_on_head: every strand's tip ends below its root, and no particle of any frame is
+    inside the head (the sphere collider). Run with 200 of its 600 strands (the same
+    strands' material, motion and colliders: a third of the half-hour the whole head takes
+    on one core; the whole scene is measured in bench/RESULTS.md)."""
+    from hairsim.collide import distances, pack
+    from hairsim.scene import build
+
+    text = (ROOT / "scenes" / "hair_on_head.toml").read_text()
+    assert text.count("count = 600,") == 1
+    scene = tmp_path / "hair_on_head.toml"
+    scene.write_text(text.replace("count = 600,", "count = 200,"))
+    t, x = run_whole(scene, tmp_path, timeout=2400)
+    strand = meshio.read(tmp_path / "hair_on_head" / "mesh" / f"frame_{len(t) - 1:05d}.vtu").point_data["strand"]
+    ids, first = np.unique(strand, return_index=True)
+    last = len(strand) - 1 - np.unique(strand[::-1], return_index=True)[1]
+    assert ids.min() >= 0 and len(ids) == 200 and np.all(last - first == 20)  # strands of 21 particles
+    below = x[-1, last, 2] < x[-1, first, 2]
+    assert below.all(), f"{(~below).sum()} strands end with the tip above the root"
+    (head,) = [c for c in build(scene).colliders if type(c).__name__ == "Sphere"]
+    col = pack([head])
+    inside = [distances(col, x[k], t[k]).min() for k in range(len(t))]
+    assert min(inside) > -1e-6, f"a particle is {-min(inside):.3g} m inside the head"
 
 
 @pytest.mark.parametrize("scene", SCENES, ids=[p.stem for p in SCENES])
