@@ -22,11 +22,12 @@ stop within the step (m |u_T| <= mu J_N, u_T its tangential velocity after the s
 relative to the collider) sticks: its tangential directions are constrained to the
 collider's velocity too. The others slide under the constant force mu J_N / h against u_T.
 The system is solved again with these; then a particle held by a tangential reaction
-beyond mu J_N slides, and a sliding one the friction turned round sticks, for one more
-solve. A friction force sized from the forces at the step's start instead (the first
-version) was mostly cancelled by the implicit solve for stiff, light hair, over-corrected
-and did positive work at any step; a velocity filter after the solve moved stiff strands
-off the positions their springs were solved for.
+beyond mu J_N slides, a sliding one the friction turned round sticks, and a contact whose
+constraint pulls lets go, for one more solve. A friction force sized from the forces at
+the step's start instead (the first version) was mostly cancelled by the implicit solve
+for stiff, light hair, over-corrected and did positive work at any step; a velocity
+filter after the solve moved stiff strands off the positions their springs were solved
+for.
 
 The collision response after the substep (``collide.collide``) still runs for every
 particle and keeps the no-tunnelling guarantee; after these solves it has nothing left
@@ -118,9 +119,16 @@ def friction(count, normals, normal, target, wall, mu, impulse, v, dv, inv_mass,
         if first:
             normals[i] = count[i]
         nn = normals[i]
-        if impulse[i, 0] * normal[i, 0, 0] + impulse[i, 1] * normal[i, 0, 1] + impulse[i, 2] * normal[i, 0, 2] <= 0.0:
-            continue  # the constraint pulled: no normal force, no friction
         j0, j1, j2 = impulse[i, 0], impulse[i, 1], impulse[i, 2]
+        if j0 * normal[i, 0, 0] + j1 * normal[i, 0, 1] + j2 * normal[i, 0, 2] <= 0.0:
+            # the constraint pulled: the contact lets go (Baraff & Witkin 1998, section 5.3),
+            # with no friction to hold it or slow it
+            count[i] = 0
+            normals[i] = 0
+            target[i, 0] = target[i, 1] = target[i, 2] = 0.0
+            _set_fric(i, fric, base, scale, 0.0, 0.0, 0.0)
+            changed += 1
+            continue
         u0, u1, u2 = v[i, 0] + dv[i, 0] - wall[i, 0], v[i, 1] + dv[i, 1] - wall[i, 1], v[i, 2] + dv[i, 2] - wall[i, 2]
         jn2 = 0.0
         for q in range(nn):  # split the impulse and the velocity into normal and tangential parts

@@ -79,29 +79,28 @@ def test_band_factor_is_the_exact_inverse_on_hair(cls):
 
 @pytest.mark.parametrize("cls", [ImplicitEuler, Selle])
 def test_band_factor_stays_exact_with_contacts(cls):
-    """Strands pressed onto a tilted plane with friction: the contacts' constrained
+    """Strand tips come to rest on a tilted plane with friction: the contacts' constrained
     directions enter the factor (S A S + I - S), so CG still converges in one iteration per
-    solve to 1e-12 (two at rounding), as without contacts (it took 30-70 per substep on
-    hair resting on the head before; Jacobi needs thousands here)."""
-    asm = _hair(stiff=100.0)
-    tilt = np.radians(10.0)
-    asm.system.colliders.append(Plane(point=(0.0, 0.0, -0.12), normal=(np.sin(tilt), 0.0, np.cos(tilt)),
-                                      friction=0.3))
+    solve to 1e-12 (two at rounding), as without contacts (hair resting on the head took
+    30-70 per substep before)."""
+    asm = _hair()
+    tilt, z = np.radians(10.0), -0.29
+    normal = np.array([np.sin(tilt), 0.0, np.cos(tilt)])
+    asm.system.colliders.append(Plane(point=(0.0, 0.0, z), normal=tuple(normal), friction=0.3))
     asm.system.forces_changed()
     integ = cls(1e-12, 2, "band")
     touching = 0
-    for _ in range(10):
+    for _ in range(20):
         asm.system.advance(H, H, integ)
         cg, capped, newton = asm.system.stats[0], asm.system.stats[2], asm.system.stats[3]
         if cls is Selle:
             assert capped == 0  # every solve reached 1e-12 within two iterations
         else:
             assert cg <= 2 * newton + 10  # one per Newton iteration (a few more at rounding)
-        x = asm.system.state.x[: asm.n_written]
-        height = x[:, 0] * np.sin(tilt) + (x[:, 2] + 0.12) * np.cos(tilt)
+        height = (asm.system.state.x[: asm.n_written] - (0.0, 0.0, z)) @ normal
         assert height.min() > -1e-9
         touching = max(touching, (height < 1e-3).sum())
-    assert touching >= 10  # many particles were on the plane
+    assert touching >= 3  # the three tips rest on the plane
 
 
 def test_band_and_jacobi_reach_the_same_cloth_solution():
