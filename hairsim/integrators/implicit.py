@@ -196,9 +196,10 @@ def _newton(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t,
                 break
             if rounds == CONTACT_ROUNDS or contact.add_impacts(colliders, x0, v0, dv, inv_mass, t, h, work.count,
                                                                work.normal, work.target, work.wall, work.mu) == 0:
-                if friction_rounds == FRICTION_ROUNDS:
+                # the constraints' impulse M dv - h f decides the friction, only at a solution
+                if not converged or friction_rounds == FRICTION_ROUNDS:
                     break
-                friction_rounds += 1  # the constraints' impulse M dv - h f decides the friction
+                friction_rounds += 1
                 for i in range(x.shape[0]):
                     for c in range(3):
                         work.ap[i, c] = m[i] * dv[i, c] - h * work.f[i, c]
