@@ -83,6 +83,7 @@ class Model:
         self.collision_skip = (0, 0)  # particles lo <= i < hi do not collide (virtual ones)
         self.self_contact = []  # (triangles, segments, thickness, friction) per self-colliding object
         self._self_rest = np.zeros((0, 3))
+        self.self_contact_interval = 0.0  # [s] self-collision filters blocks of substeps this long (0: each)
         self._attached = []  # (i, j, rest, ks, kd)
         self._mouse = {}  # particle -> (ks, kd, times, targets)
         self._packed, self._packed_n = None, -1
@@ -208,7 +209,7 @@ class Model:
                       self._energy_known(forces), bool(self.self_contact))
         self._packed = ModelPacked(tuple(packed), allocate(cat["point"], cat["pair"], cat["rank"]),
                                    collide.pack(self.colliders, self.collision_skip), self.scripts.pack(), limits,
-                                   selfcollide.pack(self.self_contact, self._self_rest), flags)
+                                   selfcollide.pack(self.self_contact, self._self_rest, self.self_contact_interval), flags)
         self._packed_n = n
         self._python_group = forces[-1] if isinstance(forces[-1], PythonForces) else None  # keeps it alive
         return self._packed

@@ -1,10 +1,11 @@
-"""Self-collision of cloth and hair: a velocity filter after each substep (Bridson, Fedkiw
-& Anderson 2002, "Robust Treatment of Collisions, Contact and Friction for Cloth
-Animation", sections 6-7), in njit.
+"""Self-collision of cloth and hair: a velocity filter after each substep, or each block
+of substeps (Bridson, Fedkiw & Anderson 2002, "Robust Treatment of Collisions, Contact and
+Friction for Cloth Animation", sections 6-7: the collision step of the explicit
+integrators is ``[simulation] self_collision_dt``, 2 ms by default), in njit.
 
-Every substep ends with a candidate motion: each particle goes from x0 (the start) to x1
-(after the integrator, strain limits, scripts and colliders), at the average velocity
-u = (x1 - x0) / h. The filter changes u (and the end velocity v by the same amount) in
+Every substep (or block of them, of length h) ends with a candidate motion: each particle
+goes from x0 (the start) to x1 (after the integrator, strain limits, scripts and
+colliders), at the average velocity u = (x1 - x0) / h. The filter changes u (and the end velocity v by the same amount) in
 three stages, and sets x1 = x0 + h u:
 
 1. Proximity (repulsion and friction). For every vertex-triangle and edge-edge pair of
@@ -71,12 +72,13 @@ class SelfContactPacked(NamedTuple):
     edge_half: np.ndarray
     edge_mu: np.ndarray
     edge_rest: np.ndarray  # (E, 2, 3)
+    interval: float  # [s] the longest motion filtered as one (a block of substeps)
 
 
 def empty() -> SelfContactPacked:
     z, zi = np.zeros(0), np.zeros(0, np.int64)
     return SelfContactPacked(zi, zi, z, z, np.zeros((0, 3)), np.zeros((0, 3), np.int64), zi, z, z,
-                             np.zeros((0, 3, 3)), np.zeros((0, 2), np.int64), zi, z, z, np.zeros((0, 2, 3)))
+                             np.zeros((0, 3, 3)), np.zeros((0, 2), np.int64), zi, z, z, np.zeros((0, 2, 3)), 0.0)
 
 
 def _unique_edges(tris: np.ndarray) -> np.ndarray:
@@ -84,10 +86,11 @@ def _unique_edges(tris: np.ndarray) -> np.ndarray:
     return np.unique(e, axis=0) if len(e) else np.zeros((0, 2), np.int64)
 
 
-def pack(objects, x_rest: np.ndarray) -> SelfContactPacked:
+def pack(objects, x_rest: np.ndarray, interval: float = 0.0) -> SelfContactPacked:
     """The packed self-contact of ``objects``: (triangles (T, 3), segments (S, 2), thickness
     [m], friction) per object, in global particle indices; ``x_rest`` (n, 3) the rest
-    positions."""
+    positions; ``interval`` [s] the longest block of substeps filtered as one (0: every
+    substep)."""
     if not objects:
         return empty()
     pts, tri, edg = [], [], []
@@ -112,7 +115,7 @@ def pack(objects, x_rest: np.ndarray) -> SelfContactPacked:
                              tris, cat(tri, 1, np.int64, ()), cat(tri, 2, np.float64, ()), cat(tri, 3, np.float64, ()),
                              np.ascontiguousarray(x_rest[tris]),
                              edges, cat(edg, 1, np.int64, ()), cat(edg, 2, np.float64, ()),
-                             cat(edg, 3, np.float64, ()), np.ascontiguousarray(x_rest[edges]))
+                             cat(edg, 3, np.float64, ()), np.ascontiguousarray(x_rest[edges]), float(interval))
 
 
 # -- 3-vectors as tuples (no allocation) -----------------------------------------------------

@@ -97,6 +97,20 @@ def _finish(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t,
     return impl
 
 
+def has_finish(integ):
+    """Whether the integrator has a ``finish`` stage (njit verb: the implicit ones)."""
+
+
+@overload(has_finish, jit_options=OVERLOAD_OPTIONS)
+def _has_finish(integ):
+    known = FINISH.find(integ) is not None
+
+    def impl(integ):
+        return known
+
+    return impl
+
+
 def halvings(integ):
     """How many times the energy check may halve a substep (njit verb; 0 by default)."""
 
@@ -150,12 +164,20 @@ def _controlled_work(x0, x1, f0, f1, inv_mass):
 def run_frame(model, integ, work, x, v, m, inv_mass, t0, h, nsub, stats):
     """``nsub`` substeps of length h from t0: scripted particles follow their tracks, the
     integrator steps, then strain limits, scripts, collisions and self-collision close each
-    substep (self-collision last: it sees every other change to the substep's motion, so
-    that no intersection is created)."""
+    substep (self-collision last: it sees every other change to the motion, so that no
+    intersection is created). Under an explicit integrator (no ``finish`` stage),
+    self-collision filters the motion of each block of substeps (``every`` of them, at most
+    ``self_contact.interval`` long, and the frame's last) as one; under an implicit one,
+    each piece of a substep before its ``finish`` and inside its energy check."""
     forces, colliders, blocks, flags = model.forces, model.colliders, model.blocks, model.flags
     scripts, lim, self_contact = model.scripts, model.limits, model.self_contact
     contact_stats = stats[CCD:GAVE_UP + 1]
     contact_lists = selfcollide.no_lists()  # rebuilt at each frame's start: resumed runs match
+    # self-collision acts on blocks of substeps at most self_contact.interval long
+    in_blocks = flags.has_self_contact and not has_finish(integ)
+    every = max(1, int(self_contact.interval / h * (1.0 + 1e-12))) if in_blocks else 1
+    x_block = np.empty((x.shape[0] if in_blocks else 0, 3))
+    block = 0
     x_prev = np.empty_like(x)
     depth = halvings(integ) if flags.energy_known else 0
     n_save = x.shape[0] if depth > 0 else 0
@@ -163,6 +185,8 @@ def run_frame(model, integ, work, x, v, m, inv_mass, t0, h, nsub, stats):
     f_save, f_end = np.empty((n_save, 3)), np.empty((n_save, 3))
     if flags.has_scripts:
         apply_scripts(scripts, x, v, t0)
+    if in_blocks:
+        x_block[:] = x
     pieces = 1 << depth
     for k in range(nsub):
         t = t0 + k * h
@@ -179,7 +203,7 @@ def run_frame(model, integ, work, x, v, m, inv_mass, t0, h, nsub, stats):
                     _controlled_forces(forces, x, v, m, inv_mass, tau, f_save)
             if flags.has_colliders:
                 colliders.col_h[0] = dt  # contact friction caps by the substep length
-            if flags.has_colliders or flags.has_self_contact:
+            if flags.has_colliders or (flags.has_self_contact and not in_blocks):
                 x_prev[:] = x  # the segment each particle travels, for collision detection
             step(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, tau, dt, stats)
             if flags.has_strain_limit:
@@ -188,7 +212,7 @@ def run_frame(model, integ, work, x, v, m, inv_mass, t0, h, nsub, stats):
                 apply_scripts(scripts, x, v, tau + dt)
             if flags.has_colliders:
                 collide.collide(colliders, x_prev, x, v, inv_mass, tau, tau + dt)
-            if flags.has_self_contact:
+            if flags.has_self_contact and not in_blocks:
                 contact_lists = selfcollide.resolve(self_contact, contact_lists, x_prev, x, v, inv_mass, dt,
                                                     contact_stats)
             finish(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, tau + dt, dt, stats)
@@ -209,3 +233,10 @@ def run_frame(model, integ, work, x, v, m, inv_mass, t0, h, nsub, stats):
             at += span
             if level > 0 and at % (2 * span) == 0:
                 level -= 1  # both halves done: the next piece may be twice as long
+        block += 1
+        if in_blocks and (block == every or k == nsub - 1):
+            # the block's motion from x_block is filtered as one (Bridson's collision step)
+            contact_lists = selfcollide.resolve(self_contact, contact_lists, x_block, x, v, inv_mass, block * h,
+                                                contact_stats)
+            x_block[:] = x
+            block = 0

@@ -110,6 +110,7 @@ THICKNESS, SELF_FRICTION = 0.005, 0.3
 def _self_contact(path, spec, asm):
     """The self-collision of every object with ``self_collision = true``."""
     system, layout = asm.system, asm.layout
+    system.model.self_contact_interval = float(spec["simulation"]["self_collision_dt"])
     for b, (body, obj) in enumerate(zip(layout.bodies, spec["object"])):
         where = f"{path}: [[object]] #{b + 1}"
         if not obj["self_collision"]:

@@ -55,6 +55,10 @@ SIMULATION = {
     "cg_preconditioner": Key(str, "auto", "", "implicit solvers: `band` (block-banded Cholesky, exact for "
                              "hair strands), `jacobi`, or `auto` (band where it holds every coupling, else jacobi)",
                              choices=("auto", "band", "jacobi")),
+    "self_collision_dt": Key(NUMBER, 0.002, "s", "objects with `self_collision`, explicit integrators: the "
+                             "motion of each block of substeps at most this long is filtered as one (Bridson's "
+                             "collision step; every substep when `dt` is longer; the implicit integrators filter "
+                             "every substep); smaller is closer to continuous contact and costs more", positive),
     "gravity": Key(list, [0.0, 0.0, -9.81], "m/s^2", "gravitational acceleration", vec3),
     "drag": Key(NUMBER, 0.0, "1/s", "mass-proportional drag on every particle, f = -drag m v (a particle falls "
                 "at g / drag); the air's drag on hair and cloth is each object's `air_drag`", non_negative),

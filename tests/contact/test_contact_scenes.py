@@ -40,8 +40,11 @@ def test_self_collision_keys_are_checked():
         build({**sim, "object": [{"kind": "volume", "generate": {"type": "tet_box", "k": 2}, "self_collision": True}]})
     with pytest.raises(SceneError, match=r"thickness"):
         build({**sim, "object": [{**cloth, "self_collision": True, "thickness": -1.0}]})
+    with pytest.raises(SceneError, match=r"self_collision_dt"):
+        build({"simulation": {"frames": 1, "self_collision_dt": 0.0}, "object": [{**cloth, "self_collision": True}]})
     scene = build({**sim, "object": [{**cloth, "self_collision": True}]})
     assert scene.system.model.self_contact[0][2] == 0.005  # the documented default thickness
+    assert scene.system.model.self_contact_interval == 0.002  # and collision step
 
 
 @pytest.mark.slow
@@ -111,3 +114,27 @@ def test_a_strand_dropped_across_another_rests_on_top_of_it(self_collision):
         assert closest >= 0.5 * thickness
     else:
         assert gap < 0.1 * thickness
+
+
+@pytest.mark.slow
+def test_the_demo_drape_never_intersects_with_self_collision():
+    """scenes/demo.toml (a 40 x 40 cloth over a ball) through its first second, when it
+    folds around the ball: 0 intersections in every frame with ``self_collision = true``;
+    without it the cloth passes through itself."""
+    import tomllib
+    from pathlib import Path
+
+    spec = tomllib.loads((Path(__file__).resolve().parents[2] / "scenes" / "demo.toml").read_text())
+    spec["simulation"].pop("duration", None)
+    spec["simulation"]["frames"] = 30
+    counts = {}
+    for on in (False, True):
+        spec["object"][0]["self_collision"] = on
+        scene = build(spec)
+        tris = _triangles(scene)
+        counts[on] = []
+        for _ in range(scene.frames):
+            scene.system.advance(1 / scene.fps, scene.dt, scene.integrator)
+            counts[on].append(edge_triangle_intersections(scene.system.state.x, tris))
+    assert max(counts[False]) > 20
+    assert counts[True] == [0] * 30
