@@ -23,8 +23,8 @@ strongly damped than backward Euler itself (the error grows with stiffness x h^2
 ``Selle``: the semi-implicit springs of Selle, Lentine & Fedkiw 2008; see its docstring.
 
 Contact is part of every solve (``hairsim.contact``): particles resting on a collider
-are velocity constraints of the CG filter, with Coulomb friction filtering the solved
-velocities by the constraints' normal impulses. All three report
+are velocity constraints of the CG filter, with Coulomb friction decided from the
+constraints' solved normal impulses (``contact.friction``). All three report
 CG iterations, the final relative residual, the capped solves and Newton iterations.
 """
 
