@@ -40,6 +40,10 @@ class Body:
         Air-drag coefficient of each particle [N s/m] (``hairsim.forces.air``), or None.
     air_normal : bool
         The air acts on the normal component only (cloth: on the "triangle" cells).
+    bend_stencil : ndarray (m_alt, 3) int64 or None
+        For each altitude term that samples the curvature at one particle from its two
+        in-line neighbours (cloth bending): (centre, neighbour, neighbour); -1 rows for
+        the other terms. ``clamped_altitude`` reads it.
     """
 
     name: str
@@ -56,6 +60,7 @@ class Body:
     v0: np.ndarray | None = None  # initial velocities (n, 3) [m/s], or None (at rest)
     air_drag: np.ndarray | None = None
     air_normal: bool = False
+    bend_stencil: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -67,3 +72,24 @@ class Body:
         if self.altitude is not None:
             out["altitude springs"] = self.altitude.m
         return out
+
+    def clamped_altitude(self) -> AltitudeSprings | None:
+        """The altitude terms with the nailed particles as clamps: a curvature sample
+        centred on a nailed particle with one neighbour nailed and the other free lies on
+        the edge of a held region, and counts twice. The nailed row behind it stands for
+        the mirror ghost of a clamped edge: the one-sided curvature is twice the sampled
+        one (4x the energy) over half the spacing (the free side's half Voronoi length),
+        which makes the clamp second order (Euler-Bernoulli's cantilever at x = 0, not
+        half a spacing behind it), as hair's clamped roots are."""
+        a = self.altitude
+        if a is None or self.bend_stencil is None or not len(self.nailed):
+            return a
+        held = np.zeros(self.n, dtype=bool)
+        held[self.nailed] = True
+        c, p, q = self.bend_stencil.T
+        sample = c >= 0
+        edge = sample & held[np.where(sample, c, 0)] & (held[np.where(sample, p, 0)] != held[np.where(sample, q, 0)])
+        if not edge.any():
+            return a
+        scale = np.where(edge, 2.0, 1.0)
+        return AltitudeSprings(a.idx, a.kind, a.rest, a.ks * scale, a.kd * scale)

@@ -20,6 +20,11 @@ get closed-form constants, so a grid's response does not depend on its triangula
   difference, whose energy is B/2 kappa^2 per unit area;
 * twist: an edge-edge altitude spring between the cell's diagonals, ks = 8 B / (hx hy).
 
+Nailed particles clamp: a bending sample centred on a nailed particle between a nailed
+and a free neighbour (the edge of a region held two rows deep) counts twice
+(``Body.clamped_altitude``), so a strip held along an edge is a cantilever clamped at
+that edge to second order; a single nailed row is a hinge.
+
 Other triangles: the three edge springs fitted to the isotropic Cauchy tensor with
 Young's modulus Y (shear then 3Y/8, which a triangle network cannot change), and bending
 by an edge-edge altitude spring across each interior edge (the hinge, Grinspun et al.
@@ -80,8 +85,9 @@ def _membrane(p):
 
 
 def _rectangle_terms(x, cells, c11, g, bend):
-    """Spring and altitude terms of the rectangle cells (see the module docstring)."""
-    springs, alt, sides = [], [], {}
+    """Spring and altitude terms of the rectangle cells (see the module docstring), and
+    each altitude term's curvature stencil (centre, neighbour, neighbour; -1 for twist)."""
+    springs, alt, stencil, sides = [], [], [], {}
     for a, b, c, d in cells:
         hx, hy = np.linalg.norm(x[b] - x[a]), np.linalg.norm(x[d] - x[a])
         kx = 0.5 * (c11 - g * hx * hx / (hy * hy)) * hy / hx
@@ -92,6 +98,7 @@ def _rectangle_terms(x, cells, c11, g, bend):
         diag = g * (hx * hx + hy * hy) / (2 * hx * hy)
         springs += [(a, b, kx), (d, c, kx), (a, d, ky), (b, c, ky), (a, c, diag), (b, d, diag)]
         alt.append((a, c, b, d, 8 * bend / (hx * hy)))
+        stencil.append((-1, -1, -1))
         for p, q, across_p, across_q in ((a, b, d, c), (b, c, a, d), (c, d, b, a), (d, a, c, b)):
             sides.setdefault((min(p, q), max(p, q)), []).append((p, across_p, q, across_q))
     for (p, q), both in sides.items():
@@ -105,7 +112,8 @@ def _rectangle_terms(x, cells, c11, g, bend):
             u, w = across[end], other[end]
             spacing = 0.5 * (np.linalg.norm(x[u] - x[end]) + np.linalg.norm(x[w] - x[end]))
             alt.append((u, w, end, far, 2 * bend * s / spacing ** 3))
-    return springs, alt
+            stencil.append((end, u, w))
+    return springs, alt, stencil
 
 
 def _triangle_terms(x, tris, y, bend):
@@ -171,17 +179,18 @@ def _masses(x, cells, rest, density, total):
 
 
 def _network(x, cells, rest, p):
-    """Springs (i, j, ks) merged per pair, and edge-edge altitude terms (a, b, c, d, ks)."""
+    """Springs (i, j, ks) merged per pair, edge-edge altitude terms (a, b, c, d, ks) and
+    their curvature stencils (the grid's bending samples; -1 rows for the others)."""
     c11, g = _membrane(p)
-    springs, alt = _rectangle_terms(x, cells, c11, g, p["bending_stiffness"])
+    springs, alt, stencil = _rectangle_terms(x, cells, c11, g, p["bending_stiffness"])
     if len(rest):
         s2, a2 = _triangle_terms(x, rest, p["stretch_stiffness"], p["bending_stiffness"])
-        springs, alt = springs + s2, alt + a2
+        springs, alt, stencil = springs + s2, alt + a2, stencil + [(-1, -1, -1)] * len(a2)
     merged = {}
     for i, j, k in springs:
         key = (min(i, j), max(i, j))
         merged[key] = merged.get(key, 0.0) + k
-    return merged, alt
+    return merged, alt, stencil
 
 
 def build_cloth(top: Topology, name: str = "cloth", density: float | None = 0.15, mass: float | None = None,
@@ -197,7 +206,7 @@ def build_cloth(top: Topology, name: str = "cloth", density: float | None = 0.15
     unused = masses == 0
     if unused.any():
         masses[unused] = masses[~unused].mean()
-    merged, alt = _network(x, cells, rest, p)
+    merged, alt, stencil = _network(x, cells, rest, p)
     pairs = np.array(list(merged), dtype=np.int64).reshape(-1, 2)
     ks = np.array(list(merged.values()))
     beta = p["damping"]
@@ -212,7 +221,7 @@ def build_cloth(top: Topology, name: str = "cloth", density: float | None = 0.15
     notes = list(top.notes) + ([f"{int(unused.sum())} points on no triangle are nailed in place"] if unused.any() else [])
     rho = float(masses[~unused].sum() / triangle_areas(x, top.triangles).sum())
     body = Body(name, "cloth", x.copy(), masses, len(x), springs, altitude, nailed, {"triangle": top.triangles.copy()},
-                notes=notes)
+                notes=notes, bend_stencil=np.array(stencil, dtype=np.int64).reshape(-1, 3) if alt else None)
     if p["air_drag"] > 0:
         body.air_drag = np.where(unused, 0.0, p["air_drag"] * masses / rho)
         body.air_normal = True

@@ -78,7 +78,7 @@ def assemble(bodies, gravity=(0.0, 0.0, -9.81), drag: float = 0.0, extra_forces=
             v[g] = body.v0
         springs += [tag(Springs(g[s.idx], s.rest, s.ks, s.kd), roles_of(s)) for s in body.springs.values() if s.m]
         if body.altitude is not None and body.altitude.m:
-            a = body.altitude
+            a = body.clamped_altitude()
             altitudes.append(AltitudeSprings(g[a.idx], a.kind, a.rest, a.ks, a.kd))
         nailed.append(g[body.nailed])
     state = State(x, v, mass=mass)

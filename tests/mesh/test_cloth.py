@@ -38,8 +38,26 @@ def test_small_droop_converges_to_euler_bernoulli():
     ref = euler_bernoulli_tip(RHO * G, L, bend)
     ratios = {n: -strip_tip(n, bend)[1] / ref for n in (16, 32, 64)}
     assert abs(ratios[64] - 1) < 0.05, ratios
-    assert abs(ratios[32] / ratios[64] - 1) < 0.05, ratios
-    assert abs(ratios[16] - 1) > abs(ratios[32] - 1) > abs(ratios[64] - 1), ratios
+    assert max(ratios.values()) / min(ratios.values()) - 1 < 0.05, ratios  # 16, 32 and 64 agree
+    # the clamp is second order: a first-order one (held half a spacing behind x = 0)
+    # droops (1 + h / 2L)^4 ~ 1 + 2 h / L too far, 12.5 % at nx = 16
+    assert abs(ratios[16] - 1) < 0.02, ratios
+
+
+def test_a_strip_held_two_rows_deep_is_clamped_and_one_row_deep_hinged():
+    top = gen.cloth_grid(5, 3, 0.4, 0.2)  # 5 x 3 points, spacing 0.1
+    body = build_cloth(top, density=RHO, bending_stiffness=0.05, air_drag=0.0)
+    ks = body.altitude.ks
+    column = np.round(top.points[:, 0] / 0.1).astype(int)
+    centre, p, q = body.bend_stencil.T
+    along_x = (centre >= 0) & (top.points[np.maximum(p, 0), 1] == top.points[np.maximum(q, 0), 1])
+    body.nailed = np.flatnonzero(column == 0)
+    assert np.array_equal(body.clamped_altitude().ks, ks)  # a hinge: no sample sits on a held edge
+    body.nailed = np.flatnonzero(column <= 1)
+    doubled = body.clamped_altitude().ks / ks
+    edge = along_x & (column[np.maximum(centre, 0)] == 1)
+    assert edge.sum() == 4  # column 1 has two sides across x, sampled at both ends
+    assert np.allclose(doubled[edge], 2.0) and np.allclose(doubled[~edge], 1.0)
 
 
 def test_doubling_the_bending_rigidity_halves_the_droop():
