@@ -39,7 +39,7 @@ def _cloth_rows():
                                                                                          1e-4)
     for n in (16, 32, 64):
         droop = -cloth.strip_tip(n, 0.05)[1] / small
-        err = np.linalg.norm(cloth.strip_tip(n, 1e-4) - large) / cloth.L if n <= 32 else float("nan")
+        err = np.linalg.norm(cloth.strip_tip(n, 1e-4) - large) / cloth.L if n <= 64 else float("nan")
         rows.append(["cloth", n, f"{droop:.4f}", f"{100 * err:.2f}%" if np.isfinite(err) else "-"])
     return rows
 
@@ -51,8 +51,9 @@ def main(argv=None):
     t0 = time.perf_counter()
     rows = _hair_rows() + _cloth_rows()
     ref = volume.euler_bernoulli()
-    vol = [[f"{a}x{b}x{c}", f"{volume.beam_droop((a, b, c)) / ref:.3f}"] for a, b, c in ((15, 3, 3), (30, 6, 6),
-                                                                                         (40, 8, 8))]
+    ratios = (0.25, 0.3, 0.45, 0.49)
+    vol = [[f"{a}x{b}x{c}"] + [f"{volume.beam_droop((a, b, c), nu) / ref:.3f}" for nu in ratios]
+           for a, b, c in ((15, 3, 3), (30, 6, 6), (40, 8, 8))]
     sag, side = cloth.hanging_sheet(False)
     sag_m, side_m = cloth.hanging_sheet(True)
     body = "\n\n".join([
@@ -63,8 +64,9 @@ def main(argv=None):
         "elastica over L (hair EI = 1e-5 N m^2, cloth B = 1e-4 N m).",
         markdown_table(["object", "segments / nx", "droop / EB", "elastica error"], rows),
         "Volume beam 0.2 x 0.04 x 0.04 m, E = 1 MPa, 1,000 kg/m^3 (cells along x, y, z; 6 tetrahedra each), "
-        "droop over w L^4 / (8 E I):",
-        markdown_table(["cells", "droop / EB"], vol),
+        "droop over w L^4 / (8 E I) at Poisson ratios 0.25 (springs alone), 0.3 (the issue's beam) and near "
+        "incompressibility, where one volume spring per tetrahedron locks as linear tetrahedra do:",
+        markdown_table(["cells"] + [f"nu = {nu}" for nu in ratios], vol),
         f"Hanging 0.3 m sheet and its mirror-image mesh: sag {1e3 * sag:.3f} mm and {1e3 * sag_m:.3f} mm "
         f"(ratio {sag / sag_m:.5f}); the bottom edge's centre moves sideways {abs(side) / sag:.2e} and "
         f"{abs(side_m) / sag_m:.2e} of the sag.",

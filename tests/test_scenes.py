@@ -142,6 +142,25 @@ def test_the_jelly_wobbles(tmp_path):
     assert len(big) >= 3 and big.min() < 0.0 < big.max(), f"extrema after impact (mm): {np.round(sizes * 1e3, 1)}"
 
 
+def test_a_soft_jelly_keeps_every_tetrahedron_the_right_way_out(tmp_path):
+    """jelly_cube at a fifth of the preset's stiffness (20 kPa, nu 0.45), through its impact
+    and first squash (1 s): no tetrahedron inverts, none is crushed below a quarter of its
+    rest volume. The volume springs hold it (without them, 50 kPa already inverted)."""
+    text = (ROOT / "scenes" / "jelly_cube.toml").read_text()
+    assert text.count('material = "jelly"') == 1 and text.count("duration = 4.5") == 1
+    scene = tmp_path / "jelly_cube.toml"
+    scene.write_text(text.replace('material = "jelly"', 'material = "jelly"\nyoungs_modulus = 2e4')
+                     .replace("duration = 4.5", "duration = 1.0"))
+    t, x = run_whole(scene, tmp_path)
+    tets = meshio.read(tmp_path / "jelly_cube" / "mesh" / "frame_00000.vtu").cells_dict["tetra"]
+    a, b, c, d = (x[:, tets[:, k]] for k in range(4))
+    volume = np.einsum("fij,fij->fi", b - a, np.cross(c - a, d - a)) / 6
+    ratio = volume / volume[0]
+    assert x[:, :, 2].min() < 0.01, "the cube never reaches the floor"
+    assert ratio.min() > 0.25, f"a tetrahedron is crushed to {ratio.min():.3f} of its volume (frame " \
+                               f"{np.unravel_index(ratio.argmin(), ratio.shape)[0]})"
+
+
 def test_the_demo_drapes_onto_the_floor(tmp_path):
     """demo: at least 15% of the cloth's vertices end within 1 cm of the floor."""
     t, x = run_whole("demo", tmp_path)

@@ -10,6 +10,7 @@ from .mouse import MouseSprings
 from .protocol import Force
 from .python import PythonForces, is_builtin
 from .springs import Springs
+from .volume import VolumeSprings
 
 __all__ = ["AirDrag", "AltitudeSprings", "Force", "Gravity", "Drag", "MouseSprings", "PythonForces", "Springs", "Wind",
-           "Vortex", "Attractor", "is_builtin"]
+           "Vortex", "Attractor", "VolumeSprings", "is_builtin"]

@@ -40,6 +40,9 @@ class Body:
         Air-drag coefficient of each particle [N s/m] (``hairsim.forces.air``), or None.
     air_normal : bool
         The air acts on the normal component only (cloth: on the "triangle" cells).
+    forces : list
+        Other internal forces on local indices (each with ``reindexed(g)`` and a class
+        ``concatenate``): the volume springs of a soft solid.
     bend_stencil : ndarray (m_alt, 3) int64 or None
         For each altitude term that samples the curvature at one particle from its two
         in-line neighbours (cloth bending): (centre, neighbour, neighbour); -1 rows for
@@ -60,6 +63,7 @@ class Body:
     v0: np.ndarray | None = None  # initial velocities (n, 3) [m/s], or None (at rest)
     air_drag: np.ndarray | None = None
     air_normal: bool = False
+    forces: list = field(default_factory=list)
     bend_stencil: np.ndarray | None = None
 
     @property
@@ -71,6 +75,8 @@ class Body:
         out.update({f"{name} springs": s.m for name, s in self.springs.items()})
         if self.altitude is not None:
             out["altitude springs"] = self.altitude.m
+        for force in self.forces:
+            out[force.label] = force.m
         return out
 
     def clamped_altitude(self) -> AltitudeSprings | None:

@@ -2,21 +2,24 @@
 
 A network of central springs has a fully symmetric elasticity tensor (Cauchy's relations),
 so the isotropic solid it can be is the one with Lame constants lambda = mu, Poisson's
-ratio 1/4. Each tetrahedron's six edge springs are fitted (least squares, clamped at zero)
-to that tensor with the given ``youngs_modulus`` E (mu = 2 E / 5): a spring of length l
-along d with stiffness k stores k l^2 (d.eps.d)^2 / 2, which spread over the tetrahedron's
-volume V is the tensor k l^2 / V d d d d. Springs shared by tetrahedra add up.
-``poisson`` is accepted and reported but not realised: a spring network cannot be more or
-less compressible than nu = 1/4 (Lloyd, Szekely & Harders 2007 show the same limit); a
-cantilever's droop depends on E alone.
+ratio 1/4 (Lloyd, Szekely & Harders 2007). Each tetrahedron's six edge springs are fitted
+(least squares, clamped at zero) to that tensor with mu = E / (2 (1 + nu)) from
+``youngs_modulus`` E and ``poisson`` nu: a spring of length l along d with stiffness k
+stores k l^2 (d.eps.d)^2 / 2, which spread over the tetrahedron's volume V is the tensor
+k l^2 / V d d d d. Springs shared by tetrahedra add up. The rest of lambda,
+lambda - mu = mu (4 nu - 1) / (1 - 2 nu), is a volume spring on each tetrahedron
+(``hairsim.forces.volume``: energy (lambda - mu) / 2 tr(eps)^2 per unit volume), so E and
+nu are both realised, for nu from 1/4 (no volume springs) to below 1/2. A network cannot
+be more compressible than 1/4. Like linear tetrahedra, one volume constraint per
+tetrahedron stiffens bodies near incompressibility (measured in bench/RESULTS.md).
 
 The 7 altitude springs of each tetrahedron (Selle et al. 2008, section 3) guard against
-inversion only: their stiffness is ``inversion_guard`` x mu x (mean edge length), small
-enough (default 1%) not to change the calibrated response much. They act at every strain,
-so a strong guard stiffens the body (20% makes a beam 1.8x stiffer); a weak one does not
-stop a soft body from inverting on a hard impact (a 30 cm cube at E = 50 kPa dropped 40
-cm inverts, at 100 kPa it does not). A guard that engages only near inversion is the
-mend (not built yet).
+inversion: their stiffness is ``inversion_guard`` x mu x (mean edge length), small enough
+(default 1%) not to change the calibrated response much (they act at every strain: 20%
+makes a beam 1.8x stiffer). Alone they do not stop a soft body from inverting on a hard
+impact (a 30 cm cube at nu = 1/4 and E = 50 kPa dropped 40 cm inverts); the volume
+springs of a nearly incompressible one do (the same cube at nu = 0.45 keeps every
+tetrahedron above 0.53 of its rest volume at 50 kPa, 0.41 at 20 kPa).
 
 Every spring is damped in proportion, kd = damping x ks (``damping`` [s]). Masses:
 density [kg/m^3] x volume, a quarter to each vertex.
@@ -35,7 +38,7 @@ import numpy as np
 
 from .body import Body
 from ..errors import MeshError
-from ..forces import AltitudeSprings, Springs
+from ..forces import AltitudeSprings, Springs, VolumeSprings
 from ..forces.altitude import tetrahedron_terms
 from .mass import lump, tetra_volumes
 from .material import merge
@@ -78,11 +81,14 @@ def build_volume(top: Topology, name: str = "volume", density: float | None = 10
     p = merge("volume", DEFAULTS, params)
     if len(top.tetra) == 0:
         raise MeshError(top.source or "<generated>", "a volume object needs tetrahedron (or hexahedron) cells")
-    if p["poisson"] >= 0.5:
-        raise ValueError(f"volume poisson must be below 0.5, got {p['poisson']!r}")
+    nu = p["poisson"]
+    if not 0.25 <= nu < 0.5:
+        raise ValueError(f"key 'poisson': a volume's Poisson ratio must be at least 0.25 (a spring network cannot be "
+                         f"more compressible) and below 0.5, got {nu!r}")
     x = top.all_points
     tets = top.tetra
-    mu = 0.4 * p["youngs_modulus"]
+    mu = p["youngs_modulus"] / (2 * (1 + nu))
+    bulk = mu * (4 * nu - 1) / (1 - 2 * nu)  # lambda - mu, what the volume springs add to the network's lambda = mu
     k_tet = fitted_edge_stiffness(x, tets, mu)
     pairs = np.sort(np.concatenate([tets[:, [a, b]] for a, b in EDGES]), axis=1)
     edges, inverse = np.unique(pairs, axis=0, return_inverse=True)
@@ -100,8 +106,7 @@ def build_volume(top: Topology, name: str = "volume", density: float | None = 10
         edge_len = np.mean([np.linalg.norm(x[tets[:, a]] - x[tets[:, b]], axis=1) for a, b in EDGES], axis=0)
         ka = np.repeat(p["inversion_guard"] * mu * edge_len, 7)
         altitude = AltitudeSprings.from_positions(x, idx, kind, ka, beta * ka)
+    forces = [VolumeSprings.from_positions(x, tets, bulk, beta * bulk)] if bulk > 0 else []
     notes = list(top.notes) + ([f"{int(unused.sum())} points on no tetrahedron are nailed in place"] if unused.any() else [])
-    if p["poisson"] != 0.25:
-        notes.append(f"poisson {p['poisson']:g} asked; a spring network realises 0.25 (docs/materials.md)")
     return Body(name, "volume", x.copy(), masses, len(x), springs, altitude, np.flatnonzero(unused),
-                {"tetra": tets.copy()}, notes=notes)
+                {"tetra": tets.copy()}, notes=notes, forces=forces)

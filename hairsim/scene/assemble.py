@@ -70,7 +70,7 @@ def assemble(bodies, gravity=(0.0, 0.0, -9.81), drag: float = 0.0, extra_forces=
     layout = Layout(bodies)
     n = layout.n_state0
     x, mass, v = np.zeros((n, 3)), np.zeros(n), np.zeros((n, 3))
-    springs, altitudes, nailed = [], [], []
+    springs, altitudes, nailed, internal = [], [], [], {}
     for b, body in enumerate(layout.bodies):
         g = layout.global_index(b, np.arange(body.n))
         x[g], mass[g] = body.x, body.mass
@@ -81,6 +81,8 @@ def assemble(bodies, gravity=(0.0, 0.0, -9.81), drag: float = 0.0, extra_forces=
             a = body.clamped_altitude()
             altitudes.append(AltitudeSprings(g[a.idx], a.kind, a.rest, a.ks, a.kd))
         nailed.append(g[body.nailed])
+        for force in body.forces:
+            internal.setdefault(type(force), []).append(force.reindexed(g))
     state = State(x, v, mass=mass)
     if nailed:
         state.nail(np.concatenate(nailed))
@@ -89,6 +91,7 @@ def assemble(bodies, gravity=(0.0, 0.0, -9.81), drag: float = 0.0, extra_forces=
         forces.append(Drag.uniform(drag))
     forces += list(extra_forces)
     forces += _air(layout, flows)
+    forces += [kind.concatenate(parts) for kind, parts in internal.items()]
     if altitudes:
         forces.append(AltitudeSprings.concatenate(altitudes))
     if springs:

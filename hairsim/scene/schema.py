@@ -117,7 +117,8 @@ OBJECT = {
     "shear_modulus": Key(NUMBER, None, "Pa", "hair: G (default E / 2.6)", positive),
     "radius": Key(NUMBER, None, "m", "hair: fibre radius, with `youngs_modulus`", positive),
     "poisson": Key(NUMBER, None, "", "cloth: derives shear_stiffness = Y / (2 (1 + poisson)) when it is not "
-                   "given; volume: recorded (a spring network realises 0.25)", non_negative),
+                   "given; volume: Poisson's ratio nu, 0.25 (default) up to below 0.5 (each tetrahedron's volume "
+                   "spring adds lambda - mu to the spring network's lambda = mu)", non_negative),
     "damping": Key(NUMBER, None, "s", "stiffness-proportional (Rayleigh) damping beta: every spring gets "
                    "kd = beta ks; defaults 1e-4 (hair), 1e-5 (cloth), 2e-3 (volume)", non_negative),
     "air_drag": Key(NUMBER, None, "N s/m^2 | N s/m^3", "drag of the air (and of `[[field]]` winds) on the "

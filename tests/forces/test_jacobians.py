@@ -7,7 +7,8 @@ directions) is left out, as Baraff & Witkin 1998 do; C = -df/dv is exact at any 
 import numpy as np
 import pytest
 
-from hairsim.forces import AirDrag, AltitudeSprings, Attractor, Drag, Gravity, MouseSprings, Springs, Vortex, Wind
+from hairsim.forces import (AirDrag, AltitudeSprings, Attractor, Drag, Gravity, MouseSprings, Springs, VolumeSprings,
+                            Vortex, Wind)
 from hairsim.forces.altitude import tetrahedron_terms
 from hairsim.forces.protocol import ACCUMULATE
 from hairsim.linalg.blocks import dense
@@ -32,6 +33,13 @@ def _altitude_at_rest():
     return x, AltitudeSprings.from_positions(x, idx, kind, RNG.uniform(1, 30, len(idx)), RNG.uniform(0.1, 1, len(idx)))
 
 
+def _volumes_at_rest():
+    """Volume springs at their rest volumes: there the Gauss-Newton stiffness is exact."""
+    x = RNG.normal(size=(N, 3))
+    tets = np.array([[0, 1, 2, 3], [2, 4, 5, 6], [1, 5, 6, 7], [0, 3, 7, 4]])
+    return x, VolumeSprings.from_positions(x, tets, RNG.uniform(1, 30, 4), RNG.uniform(0.1, 1, 4))
+
+
 def _mouse():
     x = RNG.normal(size=(N, 3))
     targets = {1: (30.0, 0.7, np.array([0.0, 1.0]), RNG.normal(size=(2, 3))), 5: (12.0, 0.2, np.array([0.2]),
@@ -44,6 +52,7 @@ CASES = {
                                                     Wind(direction=(0, 1, 1), speed=2.0).params.reshape(1, -1))),
     "springs": _springs_stretched,
     "altitude": _altitude_at_rest,
+    "volume": _volumes_at_rest,
     "mouse": _mouse,
     "drag": lambda: (RNG.normal(size=(N, 3)), Drag(RNG.uniform(0, 2, N))),
     "gravity": lambda: (RNG.normal(size=(N, 3)), Gravity(np.array([0.1, -0.2, -9.81]), RNG.uniform(0.5, 2, N))),

@@ -14,11 +14,11 @@ from hairsim.statics import settle
 L, H, E, RHO, G = 0.2, 0.04, 1e6, 1000.0, 9.81
 
 
-def beam_droop(cells):
+def beam_droop(cells, poisson=0.3):
     """Settled mean droop of the free end of a beam clamped at x = 0."""
     kx, ky, kz = cells
     top = gen.tet_box((kx, ky, kz), (L, H, H))
-    body = build_volume(top, density=RHO, youngs_modulus=E, poisson=0.3)
+    body = build_volume(top, density=RHO, youngs_modulus=E, poisson=poisson)
     body.nailed = np.flatnonzero(top.points[:, 0] < 1e-9).astype(np.int64)
     system = assemble([body]).system
     assert settle(system).converged

@@ -96,3 +96,13 @@ def test_presets_fit_their_kind_and_explicit_keys_override_them(kind, name, othe
     assert values["damping"] == 0.5 and density is not None
     with pytest.raises(SceneError, match=f"material '{other}' is not for {kind} objects"):
         _material("here", {**spec, "kind": kind, "material": other})
+
+
+@pytest.mark.parametrize("nu", [0.2, 0.5])
+def test_a_volume_poisson_ratio_outside_what_the_network_can_be_is_one_line(nu):
+    scene = {"simulation": {"frames": 2, "dt": 1e-3},
+             "object": [{"kind": "volume", "poisson": nu, "generate": {"type": "tet_box", "k": 1}}]}
+    with pytest.raises(SceneError) as err:
+        build(scene)
+    text = str(err.value)
+    assert "\n" not in text and "key 'poisson'" in text and "at least 0.25" in text and "below 0.5" in text, text
