@@ -26,6 +26,9 @@ from hairsim.system import System  # noqa: E402
 
 TARGET_MSPRINGS_256 = 200.0
 TARGET_STRAND_SUBSTEPS = 200_000
+#: issue 19's small system: one hair strand of 32 particles as the builder makes it (edge,
+#: frame and altitude springs on 65 particles, air drag, a global drag, gravity)
+HELIX = "helix strand, 32 particles (65 with frames), all of Selle's springs, 1 frame = 1,000 substeps"
 
 
 def agreement(n: int, steps: int, others: dict) -> dict:
@@ -118,7 +121,8 @@ def small_systems():
     dt = 1e-5
     for label, system, frame in [("strand, 32 particles, 90 springs, 1 frame = 1,000 substeps", strand_system(), 1e-2),
                                  ("strand, 32 particles, 90 springs, 1 frame = 10 substeps", strand_system(), 1e-4),
-                                 ("hanging chain, 20 particles", hanging_chain(), 1e-2)]:
+                                 ("hanging chain, 20 particles", hanging_chain(), 1e-2),
+                                 (HELIX, hair_system(1), 1e-2)]:
         substeps = int(round(frame / dt))
         system.advance(frame, dt, "symplectic_euler")
 
@@ -268,8 +272,8 @@ def main(argv=None):
         verdicts.append(f"- at least 2x {peer} (its faster variant) at every N: "
                         + ", ".join(f"N = {n}: {r:.2f}x" for n, r in ratios.items())
                         + f": {'met' if worst >= 2 else 'MISSED'}.")
-    strand = small_figs["strand, 32 particles, 90 springs, 1 frame = 1,000 substeps"]
-    verdicts.append(f"- one 32-particle strand: {strand:,.0f} substeps/s against a target of "
+    strand = small_figs[HELIX]
+    verdicts.append(f"- one 32-particle helix strand with all its springs: {strand:,.0f} substeps/s against a target of "
                     f"{TARGET_STRAND_SUBSTEPS:,}: {'met' if strand >= TARGET_STRAND_SUBSTEPS else 'MISSED'}.")
     body = "\n\n".join([
         "## Throughput: the cloth benchmark problem (symplectic Euler, float64)",

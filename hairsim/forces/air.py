@@ -38,6 +38,7 @@ class AirPacked(NamedTuple):
     normals: np.ndarray  # (q, 3) scratch
     b0: int  # first rank row in the Jacobian blocks
     p0: int  # first point row
+    still_lines: bool  # line drag only, in still air (hair without winds): the short loop
 
 
 @njit(inline="always")
@@ -98,8 +99,22 @@ def _air_forces(force, x, v, t, f):
 
 
 @njit(inline="always")
+def _still_line_drag(idx, c, v, f):
+    """f_i -= c_i v_i (the same numbers as ``_air_forces`` with no flow and no normals)."""
+    for q in range(idx.shape[0]):
+        i = idx[q]
+        w = c[q]
+        f[i, 0] -= w * (v[i, 0] - 0.0)
+        f[i, 1] -= w * (v[i, 1] - 0.0)
+        f[i, 2] -= w * (v[i, 2] - 0.0)
+
+
+@njit(inline="always")
 def _accumulate(force, x, v, m, t, f):
     if force.idx.shape[0] == 0:
+        return
+    if force.still_lines:
+        _still_line_drag(force.idx, force.c, v, f)
         return
     _air_forces(force, x, v, t, f)
 
@@ -184,5 +199,6 @@ class AirDrag(Builtin):
         n = int(max(self.idx.max(initial=-1), self.tris.max(initial=-1))) + 1
         slot = np.full(n, -1, np.int64)
         slot[self.idx] = np.arange(self.idx.shape[0])
+        still_lines = self.flows.shape[0] == 0 and not np.any(self.normal)
         return AirPacked(self.idx, self.c, self.normal, slot, self.tris, self.flows, np.zeros((self.idx.shape[0], 3)),
-                       int(offsets.get("rank", 0)), int(offsets.get("point", 0)))
+                         int(offsets.get("rank", 0)), int(offsets.get("point", 0)), still_lines)

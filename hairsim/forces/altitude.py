@@ -59,13 +59,15 @@ def _altitude_geometry(x, kind, i0, i1, i2, i3):
     e0, e1, e2 = x[p, 0] - x[o, 0], x[p, 1] - x[o, 1], x[p, 2] - x[o, 2]
     f0, f1, f2 = x[r, 0] - x[q, 0], x[r, 1] - x[q, 1], x[r, 2] - x[q, 2]
     c0, c1, c2 = _cross(e0, e1, e2, f0, f1, f2)
-    nlen = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-    scale = np.sqrt((e0 * e0 + e1 * e1 + e2 * e2) * (f0 * f0 + f1 * f1 + f2 * f2))
-    if nlen <= DEGENERATE * scale or nlen == 0.0:
+    nlen2 = c0 * c0 + c1 * c1 + c2 * c2
+    # |e x f| <= DEGENERATE |e| |f|, squared: one square root and one division per term
+    if nlen2 <= DEGENERATE * DEGENERATE * ((e0 * e0 + e1 * e1 + e2 * e2) * (f0 * f0 + f1 * f1 + f2 * f2)) \
+            or nlen2 == 0.0:
         return False, 0.0, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    n0, n1, n2 = c0 / nlen, c1 / nlen, c2 / nlen
+    inv = 1.0 / np.sqrt(nlen2)
+    n0, n1, n2 = c0 * inv, c1 * inv, c2 * inv
     h = n0 * w0 + n1 * w1 + n2 * w2
-    u0, u1, u2 = (w0 - h * n0) / nlen, (w1 - h * n1) / nlen, (w2 - h * n2) / nlen
+    u0, u1, u2 = (w0 - h * n0) * inv, (w1 - h * n1) * inv, (w2 - h * n2) * inv
     a0, a1, a2 = _cross(f0, f1, f2, u0, u1, u2)  # dh/de1
     b0, b1, b2 = _cross(u0, u1, u2, e0, e1, e2)  # dh/de2
     if kind == POINT_FACE:

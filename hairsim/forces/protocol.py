@@ -17,9 +17,10 @@ A force is one module. It defines
 The verbs below dispatch on the packed type when a caller is compiled, so the solvers,
 the preconditioners and the stable-step estimate never name a force, and a new force
 touches no other file (its scene key aside). The loops over all forces (``each_*``) are
-unrolled at compile time by recursion over the tuple, and every level is inlined after
-typing: a loop with a call per force (``literal_unroll``) passed each force's arrays
-through a call boundary and made a 32-particle strand 2x slower per substep.
+written out at compile time as straight-line code, one call per force with a literal
+index (``straight``): a loop with a call per force (``literal_unroll``) or a recursion over
+the tuple's tail passes the forces' arrays through call boundaries, whose reference
+counting cost small systems more than their arithmetic.
 """
 
 from __future__ import annotations
@@ -170,54 +171,54 @@ def _fused(force, x, v, f, use_f, a0, a1, a2, m, inv_mass, h):
 
 
 # -- the loops over all forces (Witkin's derivative evaluation), unrolled -----------------
+def straight(params: str, lines, names: dict):
+    """A function ``impl(params)`` with the body ``lines`` (source lines, one statement or
+    more per force), compiled with ``names`` as its globals: the loops over a force tuple
+    as straight-line code, one verb call per force with a literal index. A recursion over
+    the tuple's tail would pass (and reference-count) the remaining forces' arrays at
+    every level, a per-substep cost that dominated small systems. Compiled against this
+    file's name, so numba can cache the callers."""
+    src = f"def impl({params}):\n" + "".join(f"    {line}\n" for line in lines) + "    return\n"
+    scope = {}
+    exec(compile(src, __file__, "exec"), dict(names), scope)
+    return scope["impl"]
+
+
 def each_accumulate(forces, x, v, m, t, f):
     """Let every force of the tuple add its share to f, in order (njit)."""
 
 
 def each_energy(forces, x, m, t):
-    """The sum of the forces' potentials (njit)."""
+    """The sum of the forces' potentials (njit): e_0 + (e_1 + (... + 0.0))."""
 
 
 def each_jacobian(forces, x, v, m, t, blocks):
     """Let every force write its Jacobian rows (njit)."""
 
 
-def _unrolled(loop, verb) -> None:
-    """Register ``loop(forces, x, v, m, t, out)`` as ``verb`` on each force of the tuple in
-    order: the head, then the loop over the tail (typed recursion, one function per tuple
-    type)."""
+def _unrolled(loop, verb, inline: str) -> None:
+    """Register ``loop(forces, x, v, m, t, out)`` as ``verb`` on each force of the tuple, in
+    order; ``inline`` as numba's overload option."""
 
-    @overload(loop, jit_options=OVERLOAD_OPTIONS)
+    @overload(loop, inline=inline, jit_options=OVERLOAD_OPTIONS)
     def _loop(forces, x, v, m, t, out):
-        if len(forces) == 0:
-            def done(forces, x, v, m, t, out):
-                pass
-
-            return done
-
-        def impl(forces, x, v, m, t, out):
-            verb(forces[0], x, v, m, t, out)
-            loop(forces[1:], x, v, m, t, out)
-
-        return impl
+        return straight("forces, x, v, m, t, out", [f"verb(forces[{k}], x, v, m, t, out)" for k in range(len(forces))],
+                        {"verb": verb})
 
 
-_unrolled(each_accumulate, accumulate)
-_unrolled(each_jacobian, jacobian)
+# the force loop of every explicit substep is inlined into its caller (one call per
+# substep passing every force's arrays costs a 32-particle strand about a tenth of its
+# substep); the Jacobian and energy loops of the implicit steps are not (compile time)
+_unrolled(each_accumulate, accumulate, "always")
+_unrolled(each_jacobian, jacobian, "never")
 
 
 @overload(each_energy, jit_options=OVERLOAD_OPTIONS)
 def _each_energy(forces, x, m, t):
-    if len(forces) == 0:
-        def done(forces, x, m, t):
-            return 0.0
-
-        return done
-
-    def impl(forces, x, m, t):
-        return energy(forces[0], x, m, t) + each_energy(forces[1:], x, m, t)
-
-    return impl
+    total = "0.0"
+    for k in reversed(range(len(forces))):
+        total = f"(energy(forces[{k}], x, m, t) + {total})"
+    return straight("forces, x, m, t", [f"return {total}"], {"energy": energy})
 
 
 @njit

@@ -70,7 +70,7 @@ def finish(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, 
     """Complete the substep after collisions, at its end time t (njit verb)."""
 
 
-@overload(step, jit_options=OVERLOAD_OPTIONS)
+@overload(step, inline="always", jit_options=OVERLOAD_OPTIONS)
 def _step(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, h, stats):
     fn = STEP.find(integ)
     if fn is None:
@@ -82,7 +82,7 @@ def _step(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, h
     return impl
 
 
-@overload(finish, jit_options=OVERLOAD_OPTIONS)
+@overload(finish, inline="always", jit_options=OVERLOAD_OPTIONS)
 def _finish(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t, h, stats):
     fn = FINISH.find(integ)
     if fn is None:
@@ -101,7 +101,7 @@ def has_finish(integ):
     """Whether the integrator has a ``finish`` stage (njit verb: the implicit ones)."""
 
 
-@overload(has_finish, jit_options=OVERLOAD_OPTIONS)
+@overload(has_finish, inline="always", jit_options=OVERLOAD_OPTIONS)
 def _has_finish(integ):
     known = FINISH.find(integ) is not None
 
@@ -115,7 +115,7 @@ def halvings(integ):
     """How many times the energy check may halve a substep (njit verb; 0 by default)."""
 
 
-@overload(halvings, jit_options=OVERLOAD_OPTIONS)
+@overload(halvings, inline="always", jit_options=OVERLOAD_OPTIONS)
 def _halvings(integ):
     fn = HALVINGS.find(integ)
     if fn is None:

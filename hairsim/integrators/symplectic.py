@@ -18,7 +18,7 @@ import numpy as np
 from numba.extending import overload
 
 from .._jit import OVERLOAD_OPTIONS, PARALLEL_MIN_ITEMS, njit, pnjit, prange
-from ..forces.protocol import accumulate, acceleration, fused_kick_drift
+from ..forces.protocol import accumulate, acceleration, fused_kick_drift, straight
 from ..model import total_force
 from .protocol import register
 
@@ -78,51 +78,42 @@ class VerletWork(NamedTuple):
     valid: np.ndarray  # (1,) bool: f holds the force at the current state
 
 
-def _others(forces, j, fuse, uses_f, x, v, m, t, f):
-    """Accumulate every force but the fused one and the uniform accelerations into f;
-    return the sum of the uniform accelerations (njit, unrolled)."""
+def _others(forces, fuse, uses_f, x, v, m, t, f):
+    """Accumulate every force but number ``fuse`` and the uniform accelerations into f
+    (when ``uses_f``); return the sum of the uniform accelerations, a_0 + (a_1 + (... +
+    0.0)) (njit, written out per force)."""
 
 
-def _fuse(forces, j, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h):
-    """Run the fused kick-drift of force number ``fuse`` (njit, unrolled)."""
+def _fuse(forces, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h):
+    """Run the fused kick-drift of force number ``fuse`` (njit, written out per force)."""
 
 
-@overload(_others, jit_options=OVERLOAD_OPTIONS)
-def _others_impl(forces, j, fuse, uses_f, x, v, m, t, f):
-    if len(forces) == 0:
-        def done(forces, j, fuse, uses_f, x, v, m, t, f):
-            return 0.0, 0.0, 0.0
-
-        return done
-
-    def impl(forces, j, fuse, uses_f, x, v, m, t, f):
-        a0, a1, a2 = 0.0, 0.0, 0.0
-        if j != fuse:
-            ok, g0, g1, g2 = acceleration(forces[0])
-            if ok:
-                a0, a1, a2 = g0, g1, g2
-            elif uses_f:
-                accumulate(forces[0], x, v, m, t, f)
-        r0, r1, r2 = _others(forces[1:], j + 1, fuse, uses_f, x, v, m, t, f)
-        return a0 + r0, a1 + r1, a2 + r2
-
-    return impl
+@overload(_others, inline="always", jit_options=OVERLOAD_OPTIONS)
+def _others_impl(forces, fuse, uses_f, x, v, m, t, f):
+    lines = []
+    sums = ["0.0", "0.0", "0.0"]
+    for k in range(len(forces)):
+        lines += [f"a{k}, b{k}, c{k} = 0.0, 0.0, 0.0",
+                  f"if fuse != {k}:",
+                  f"    ok, g0, g1, g2 = acceleration(forces[{k}])",
+                  "    if ok:",
+                  f"        a{k}, b{k}, c{k} = g0, g1, g2",
+                  "    elif uses_f:",
+                  f"        accumulate(forces[{k}], x, v, m, t, f)"]
+    for k in reversed(range(len(forces))):
+        sums = [f"({c}{k} + {rest})" for c, rest in zip("abc", sums)]
+    lines.append(f"return {sums[0]}, {sums[1]}, {sums[2]}")
+    return straight("forces, fuse, uses_f, x, v, m, t, f", lines,
+                    {"acceleration": acceleration, "accumulate": accumulate})
 
 
-@overload(_fuse, jit_options=OVERLOAD_OPTIONS)
-def _fuse_impl(forces, j, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h):
-    if len(forces) == 0:
-        def done(forces, j, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h):
-            pass
-
-        return done
-
-    def impl(forces, j, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h):
-        if j == fuse:
-            fused_kick_drift(forces[0], x, v, f, uses_f, a0, a1, a2, m, inv_mass, h)
-        _fuse(forces[1:], j + 1, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h)
-
-    return impl
+@overload(_fuse, inline="always", jit_options=OVERLOAD_OPTIONS)
+def _fuse_impl(forces, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h):
+    lines = []
+    for k in range(len(forces)):
+        lines += [f"if fuse == {k}:", f"    fused_kick_drift(forces[{k}], x, v, f, uses_f, a0, a1, a2, m, inv_mass, h)"]
+    return straight("forces, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h", lines,
+                    {"fused_kick_drift": fused_kick_drift})
 
 
 @njit(inline="always")
@@ -131,8 +122,8 @@ def _fused_step(forces, fuse, f, x, v, m, inv_mass, t, h, uses_f):
     particles; every other force is accumulated into f first."""
     if uses_f:
         f[:] = 0.0
-    a0, a1, a2 = _others(forces, 0, fuse, uses_f, x, v, m, t, f)
-    _fuse(forces, 0, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h)
+    a0, a1, a2 = _others(forces, fuse, uses_f, x, v, m, t, f)
+    _fuse(forces, fuse, x, v, f, uses_f, a0, a1, a2, m, inv_mass, h)
 
 
 @njit(inline="always")
