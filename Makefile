@@ -15,6 +15,9 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev,bench]'
+	@echo "compiling the demo's kernels (once per install, a few minutes; later runs load them)"
+	$(PY) -m hairsim run scenes/demo.toml --frames 1 --no-render --quiet --overwrite --out $(VENV)/warm-up
+	rm -rf $(VENV)/warm-up
 	touch $(STAMP)
 
 # The default scene: a cloth draping over a ball, rendered to out/demo/video.mp4.

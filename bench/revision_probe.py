@@ -5,7 +5,9 @@
 Prints one JSON line {"case": ..., "values": [...]} with the case's figure per
 repetition. Only API that every revision since the first has (State, System, Springs,
 Gravity, advance, build_cloth, build_hair, ImplicitEuler, Selle) is used, so the same file
-times old and new code.
+times old and new code. The ``*_linear`` cases time one linearised backward Euler step a
+frame: ``BaraffWitkin`` where it exists, else ``ImplicitEuler`` (which was that step until
+it became Newton's method to a tolerance).
 """
 
 from __future__ import annotations
@@ -107,11 +109,15 @@ def measure(case: str) -> float:
         system = strand()
         system.advance(1e-2, 1e-5, "symplectic_euler")
         return _rate(lambda k: [system.advance(1e-2, 1e-5, "symplectic_euler") for _ in range(k)]) * 1000
-    from hairsim.integrators import ImplicitEuler, Selle
+    from hairsim import integrators
 
     kind, name = case.split("_", 1)  # frames/s at h = 1/60, one step a frame
     system = implicit_cloth() if kind == "icloth" else implicit_hair()
-    integ = (ImplicitEuler if name == "implicit_euler" else Selle)(1e-4, 200, "auto")
+    if name == "linear":  # one linearised backward Euler step: BaraffWitkin, or implicit_euler before it
+        cls = getattr(integrators, "BaraffWitkin", integrators.ImplicitEuler)
+    else:
+        cls = integrators.ImplicitEuler if name == "implicit_euler" else integrators.Selle
+    integ = cls(1e-4, 200, "auto")
     h = 1 / 60
     system.advance(h, h, integ)
     return _rate(lambda k: [system.advance(h, h, integ) for _ in range(k)], seconds=1.0)

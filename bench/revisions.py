@@ -26,7 +26,8 @@ from bench.common import machine, markdown_table, publish  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {"cloth64": "M springs/s", "cloth128": "M springs/s", "cloth256": "M springs/s",
          "strand": "substeps/s", "icloth_implicit_euler": "frames/s", "icloth_selle": "frames/s",
-         "ihair_implicit_euler": "frames/s", "ihair_selle": "frames/s"}
+         "ihair_implicit_euler": "frames/s", "ihair_selle": "frames/s", "icloth_linear": "frames/s",
+         "ihair_linear": "frames/s"}
 
 
 def _probe(tree: Path, probe: Path, case: str, repeats: int) -> list:

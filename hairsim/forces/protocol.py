@@ -196,6 +196,13 @@ def each_jacobian(forces, x, v, m, t, blocks):
     """Let every force write its Jacobian rows (njit)."""
 
 
+def each_accumulate_inline(forces, x, v, m, t, f):
+    """``each_accumulate`` inlined into its caller (njit): symplectic Euler's substep, where
+    one call passing every force's arrays costs a 32-particle strand a tenth of its
+    substep. Elsewhere the call stays: inlining at every site of the implicit steps made
+    their compilation minutes longer."""
+
+
 def _unrolled(loop, verb, inline: str) -> None:
     """Register ``loop(forces, x, v, m, t, out)`` as ``verb`` on each force of the tuple, in
     order; ``inline`` as numba's overload option."""
@@ -206,10 +213,8 @@ def _unrolled(loop, verb, inline: str) -> None:
                         {"verb": verb})
 
 
-# the force loop of every explicit substep is inlined into its caller (one call per
-# substep passing every force's arrays costs a 32-particle strand about a tenth of its
-# substep); the Jacobian and energy loops of the implicit steps are not (compile time)
-_unrolled(each_accumulate, accumulate, "always")
+_unrolled(each_accumulate, accumulate, "never")
+_unrolled(each_accumulate_inline, accumulate, "always")
 _unrolled(each_jacobian, jacobian, "never")
 
 

@@ -18,7 +18,8 @@ import numpy as np
 from numba.extending import overload
 
 from .._jit import OVERLOAD_OPTIONS, PARALLEL_MIN_ITEMS, njit, pnjit, prange
-from ..forces.protocol import accumulate, acceleration, fused_kick_drift, straight
+from .. import collide
+from ..forces.protocol import accumulate, acceleration, each_accumulate_inline, fused_kick_drift, straight
 from ..model import total_force
 from .protocol import register
 
@@ -131,8 +132,12 @@ def _symplectic_euler(integ, forces, colliders, blocks, flags, work, x, v, m, in
     if flags.fuse >= 0:
         _fused_step(forces, flags.fuse, work.f, x, v, m, inv_mass, t, h, flags.fuse_uses_f)
     else:
-        total_force(forces, colliders, flags, x, v, m, inv_mass, t, work.f)
-        _kick_drift(x, v, work.f, inv_mass, h)
+        f = work.f  # model.total_force, with the force loop inlined (small systems)
+        f[:] = 0.0
+        each_accumulate_inline(forces, x, v, m, t, f)
+        if flags.has_colliders:
+            collide.contact_forces(colliders, x, v, inv_mass, t, f)
+        _kick_drift(x, v, f, inv_mass, h)
 
 
 @njit(inline="always")
