@@ -180,7 +180,8 @@ def straight(params: str, lines, names: dict):
     file's name, so numba can cache the callers."""
     src = f"def impl({params}):\n" + "".join(f"    {line}\n" for line in lines) + "    return\n"
     scope = {}
-    exec(compile(src, __file__, "exec"), dict(names), scope)
+    # __name__: numba rebuilds a cached function's environment from its module by name
+    exec(compile(src, __file__, "exec"), {"__name__": __name__, **names}, scope)
     return scope["impl"]
 
 
