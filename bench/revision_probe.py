@@ -6,8 +6,8 @@ Prints one JSON line {"case": ..., "values": [...]} with the case's figure per
 repetition. Only API that every revision since the first has (State, System, Springs,
 Gravity, advance, build_cloth, build_hair, ImplicitEuler, Selle) is used, so the same file
 times old and new code. The ``*_linear`` cases time one linearised backward Euler step a
-frame: ``BaraffWitkin`` where it exists, else ``ImplicitEuler`` (which was that step until
-it became Newton's method to a tolerance).
+frame: ``BaraffWitkin`` without the energy check's halving where it exists, else
+``ImplicitEuler`` (which was that step until it became Newton's method to a tolerance).
 """
 
 from __future__ import annotations
@@ -112,12 +112,22 @@ def measure(case: str) -> float:
     from hairsim import integrators
 
     kind, name = case.split("_", 1)  # frames/s at h = 1/60, one step a frame
+    if kind == "iproblem":  # the same springs in every revision: the solver's own cost
+        system = cloth_problem(64)
+        integ = getattr(integrators, "BaraffWitkin", integrators.ImplicitEuler)(1e-4, 200, "jacobi")
+        if hasattr(integrators, "BaraffWitkin"):
+            integ.halvings = 0
+        h = 1 / 60
+        system.advance(h, h, integ)
+        return _rate(lambda k: [system.advance(h, h, integ) for _ in range(k)], seconds=1.0)
     system = implicit_cloth() if kind == "icloth" else implicit_hair()
     if name == "linear":  # one linearised backward Euler step: BaraffWitkin, or implicit_euler before it
-        cls = getattr(integrators, "BaraffWitkin", integrators.ImplicitEuler)
+        if hasattr(integrators, "BaraffWitkin"):
+            integ = integrators.BaraffWitkin(1e-4, 200, "auto", halvings=0)  # the old step had no energy check
+        else:
+            integ = integrators.ImplicitEuler(1e-4, 200, "auto")
     else:
-        cls = integrators.ImplicitEuler if name == "implicit_euler" else integrators.Selle
-    integ = cls(1e-4, 200, "auto")
+        integ = (integrators.ImplicitEuler if name == "implicit_euler" else integrators.Selle)(1e-4, 200, "auto")
     h = 1 / 60
     system.advance(h, h, integ)
     return _rate(lambda k: [system.advance(h, h, integ) for _ in range(k)], seconds=1.0)

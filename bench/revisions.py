@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CASES = {"cloth64": "M springs/s", "cloth128": "M springs/s", "cloth256": "M springs/s",
          "strand": "substeps/s", "icloth_implicit_euler": "frames/s", "icloth_selle": "frames/s",
          "ihair_implicit_euler": "frames/s", "ihair_selle": "frames/s", "icloth_linear": "frames/s",
-         "ihair_linear": "frames/s"}
+         "ihair_linear": "frames/s", "iproblem_linear": "frames/s"}
 
 
 def _probe(tree: Path, probe: Path, case: str, repeats: int) -> list:
