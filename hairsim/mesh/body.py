@@ -90,6 +90,8 @@ class Body:
         a = self.altitude
         if a is None or self.bend_stencil is None or not len(self.nailed):
             return a
+        if self.bend_stencil.shape[0] != a.m:
+            raise ValueError(f"{self.name}: {self.bend_stencil.shape[0]} bending stencils for {a.m} altitude terms")
         held = np.zeros(self.n, dtype=bool)
         held[self.nailed] = True
         c, p, q = self.bend_stencil.T

@@ -212,16 +212,19 @@ def build_cloth(top: Topology, name: str = "cloth", density: float | None = 0.15
     beta = p["damping"]
     springs = {"stretch": tag(Springs.from_positions(x, pairs, ks, beta * ks),
                               cloth_roles(pairs, cells, rest))}  # sides stretch, diagonals shear
-    altitude = None
+    altitude, bend_stencil = None, None
     if alt:
         a = np.array(alt)
         idx, kb = a[:, :4].astype(np.int64), a[:, 4]
-        altitude = AltitudeSprings.from_positions(x, idx, EDGE_EDGE, kb, beta * kb)
+        altitude = AltitudeSprings.from_positions(x, idx, EDGE_EDGE, kb, beta * kb, drop_degenerate=False)
+        keep = np.isfinite(altitude.altitudes(x))  # what from_positions drops, with the stencils kept in step
+        altitude = AltitudeSprings(idx[keep], EDGE_EDGE, altitude.rest[keep], kb[keep], beta * kb[keep])
+        bend_stencil = np.array(stencil, dtype=np.int64).reshape(-1, 3)[keep]
     nailed = np.flatnonzero(unused)
     notes = list(top.notes) + ([f"{int(unused.sum())} points on no triangle are nailed in place"] if unused.any() else [])
     rho = float(masses[~unused].sum() / triangle_areas(x, top.triangles).sum())
     body = Body(name, "cloth", x.copy(), masses, len(x), springs, altitude, nailed, {"triangle": top.triangles.copy()},
-                notes=notes, bend_stencil=np.array(stencil, dtype=np.int64).reshape(-1, 3) if alt else None)
+                notes=notes, bend_stencil=bend_stencil)
     if p["air_drag"] > 0:
         body.air_drag = np.where(unused, 0.0, p["air_drag"] * masses / rho)
         body.air_normal = True
