@@ -34,8 +34,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import PARALLEL_MIN_ITEMS, njit, pnjit, prange
-from .protocol import Builtin, register
-from .springs import build_adjacency
+from .protocol import Elements, register
+from .scatter import Scatter, build_adjacency, scatter
 
 POINT_FACE, EDGE_EDGE = 0, 1
 DEGENERATE = 1e-6
@@ -115,43 +115,26 @@ def _altitude_gather(fa, ptr, entry, f):
 
 
 @njit
-def _accumulate_altitude(x, v, idx, kind, rest, ks, kd, ptr, entry, fa, f):
-    """Serial scatter for small sets; the two parallel passes when an adjacency was built."""
-    if ptr.shape[0] > 1:
-        _altitude_pass(x, v, idx, kind, rest, ks, kd, fa)
-        _altitude_gather(fa, ptr, entry, f)
-    else:
-        _altitude_forces(x, v, idx, kind, rest, ks, kd, f)
-
-
-@njit
 def _altitude_forces(x, v, idx, kind, rest, ks, kd, f):
     for s in range(idx.shape[0]):
-        i0, i1, i2, i3 = idx[s, 0], idx[s, 1], idx[s, 2], idx[s, 3]
         ok, q, g = _altitude_term(x, v, idx, kind, rest, ks, kd, s)
         if not ok:
             continue
-        f[i0, 0] += q * g[0]
-        f[i0, 1] += q * g[1]
-        f[i0, 2] += q * g[2]
-        f[i1, 0] += q * g[3]
-        f[i1, 1] += q * g[4]
-        f[i1, 2] += q * g[5]
-        f[i2, 0] += q * g[6]
-        f[i2, 1] += q * g[7]
-        f[i2, 2] += q * g[8]
-        f[i3, 0] += q * g[9]
-        f[i3, 1] += q * g[10]
-        f[i3, 2] += q * g[11]
+        for k in range(4):
+            i = idx[s, k]
+            f[i, 0] += q * g[3 * k]
+            f[i, 1] += q * g[3 * k + 1]
+            f[i, 2] += q * g[3 * k + 2]
 
 
 @njit
-def _altitude_energy(x, idx, kind, rest, ks):
+def _energy(force, x, m, t):
+    idx = force.idx
     e = 0.0
     for s in range(idx.shape[0]):
-        ok, h, g = _altitude_geometry(x, kind[s], idx[s, 0], idx[s, 1], idx[s, 2], idx[s, 3])
+        ok, h, g = _altitude_geometry(x, force.kind[s], idx[s, 0], idx[s, 1], idx[s, 2], idx[s, 3])
         if ok:
-            e += 0.5 * ks[s] * (h - rest[s]) ** 2
+            e += 0.5 * force.ks[s] * (h - force.rest[s]) ** 2
     return e
 
 
@@ -195,23 +178,19 @@ class AltitudePacked(NamedTuple):
     rest: np.ndarray
     ks: np.ndarray
     kd: np.ndarray
-    ptr: np.ndarray
-    entry: np.ndarray
-    fa: np.ndarray  # (m, 12) or (0, 12) scratch of the two-pass kernels
+    scatter: Scatter  # of the 12 force components of each term (m, 12)
     b0: int  # first rank row in the Jacobian blocks
 
 
 @njit(inline="always")
 def _accumulate(force, x, v, m, t, f):
-    if force.idx.shape[0] == 0:
-        return
-    _accumulate_altitude(x, v, force.idx, force.kind, force.rest, force.ks, force.kd, force.ptr, force.entry,
-                         force.fa, f)
-
-
-@njit(inline="always")
-def _energy(force, x, m, t):
-    return _altitude_energy(x, force.idx, force.kind, force.rest, force.ks)
+    """The two parallel passes when an adjacency was built; else the serial scatter."""
+    sc = force.scatter
+    if sc.ptr.shape[0] > 1:
+        _altitude_pass(x, v, force.idx, force.kind, force.rest, force.ks, force.kd, sc.buf)
+        _altitude_gather(sc.buf, sc.ptr, sc.entry, f)
+    elif force.idx.shape[0] > 0:
+        _altitude_forces(x, v, force.idx, force.kind, force.rest, force.ks, force.kd, f)
 
 
 @njit(inline="always")
@@ -239,7 +218,7 @@ def tetrahedron_terms(tets: np.ndarray):
 
 
 @dataclass(frozen=True)
-class AltitudeSprings(Builtin):
+class AltitudeSprings(Elements):
     """Altitude springs.
 
     Attributes
@@ -267,36 +246,24 @@ class AltitudeSprings(Builtin):
     ptr: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False, compare=False)
     entry: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False, compare=False)
 
+    ARITY = 4
+    PER_ELEMENT = ("kind", "rest", "ks", "kd")
+    INTEGER = ("kind",)
+    WHAT = "altitude spring"
+
     def __post_init__(self):
-        idx = np.ascontiguousarray(self.idx, dtype=np.int64).reshape(-1, 4)
-        m = idx.shape[0]
-        object.__setattr__(self, "idx", idx)
-        object.__setattr__(self, "kind", np.ascontiguousarray(np.broadcast_to(self.kind, (m,)), dtype=np.int64))
-        for name in ("rest", "ks", "kd"):
-            a = np.ascontiguousarray(np.broadcast_to(np.asarray(getattr(self, name), dtype=np.float64), (m,))).copy()
-            if not np.all(np.isfinite(a)) or (name != "rest" and np.any(a < 0)):
-                raise ValueError(f"altitude spring {name} must be finite" + ("" if name == "rest" else " and >= 0"))
-            object.__setattr__(self, name, a)
-        if m >= PARALLEL_MIN_ITEMS and self.ptr.shape[0] <= 1:
+        idx = self._check_elements(signed=("rest",))
+        if idx.shape[0] >= PARALLEL_MIN_ITEMS and self.ptr.shape[0] <= 1:
             ptr, entry = build_adjacency(idx, int(idx.max()) + 1)  # entries are 4 term + slot
             object.__setattr__(self, "ptr", ptr)
             object.__setattr__(self, "entry", entry)
-
-    @property
-    def velocity_dependent(self) -> bool:
-        return bool(np.any(self.kd > 0))
-
-    @property
-    def active(self) -> bool:
-        return self.m > 0
 
     def blocks(self, n: int) -> dict:
         return {"rank": self.idx}
 
     def pack(self, offsets: dict) -> AltitudePacked:
-        fa = np.empty((self.m if self.ptr.shape[0] > 1 else 0, 12))
-        return AltitudePacked(self.idx, self.kind, self.rest, self.ks, self.kd, self.ptr, self.entry, fa,
-                              int(offsets.get("rank", 0)))
+        return AltitudePacked(self.idx, self.kind, self.rest, self.ks, self.kd,
+                              scatter(self.ptr, self.entry, self.m, 12), int(offsets.get("rank", 0)))
 
     @classmethod
     def from_positions(cls, x, idx, kind, ks, kd, drop_degenerate=True) -> "AltitudeSprings":
@@ -309,17 +276,6 @@ class AltitudeSprings(Builtin):
         ks = np.broadcast_to(np.asarray(ks, dtype=np.float64), (idx.shape[0],))[keep]
         kd = np.broadcast_to(np.asarray(kd, dtype=np.float64), (idx.shape[0],))[keep]
         return cls(idx[keep], kind[keep], np.nan_to_num(h[keep]), ks, kd)
-
-    @classmethod
-    def concatenate(cls, parts) -> "AltitudeSprings":
-        parts = list(parts)
-        return cls(np.concatenate([p.idx for p in parts]).reshape(-1, 4), np.concatenate([p.kind for p in parts]),
-                   np.concatenate([p.rest for p in parts]), np.concatenate([p.ks for p in parts]),
-                   np.concatenate([p.kd for p in parts]))
-
-    @property
-    def m(self) -> int:
-        return self.idx.shape[0]
 
     def gradients(self, x) -> np.ndarray:
         """dh/dx of every term at its four particles, (m, 4, 3)."""

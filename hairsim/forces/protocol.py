@@ -247,17 +247,8 @@ def jacobian_all(forces, x, v, m, t, blocks):
 # -- Python-side use of a built-in force (tests, small tools): pack and run its kernels -----
 @njit
 def _accumulate_one(force, x, v, m, t, f):
+    """Add one force's share into f (``accumulate_all`` of a 1-tuple would clear f)."""
     accumulate(force, x, v, m, t, f)
-
-
-@njit
-def _energy_one(force, x, m, t):
-    return energy(force, x, m, t)
-
-
-@njit
-def _jacobian_one(force, x, v, m, t, blocks):
-    jacobian(force, x, v, m, t, blocks)
 
 
 class Builtin:
@@ -286,7 +277,7 @@ class Builtin:
 
     def energy(self, x, t=0.0, m=None):
         x = np.ascontiguousarray(x, dtype=np.float64)
-        return float(_energy_one(self.pack({}), x, self._masses(x, m), float(t)))
+        return float(energy_all((self.pack({}),), x, self._masses(x, m), float(t)))
 
     def jacobian(self, x, v, t=0.0, m=None):
         """This force's element blocks at (x, v, t) as ``linalg.blocks.Blocks``."""
@@ -294,5 +285,56 @@ class Builtin:
         rows = self.blocks(x.shape[0])
         b = allocate(rows.get("point", np.zeros(0, np.int64)), rows.get("pair", np.zeros((0, 2), np.int64)),
                      rows.get("rank", np.zeros((0, 4), np.int64)))
-        _jacobian_one(self.pack({}), x, np.ascontiguousarray(v, dtype=np.float64), self._masses(x, m), float(t), b)
+        jacobian_all((self.pack({}),), x, np.ascontiguousarray(v, dtype=np.float64), self._masses(x, m), float(t), b)
         return b
+
+
+class Elements(Builtin):
+    """A force made of elements on ``ARITY`` particles each (springs, altitude terms,
+    tetrahedra): ``idx`` (m, ARITY) particle indices and one value per element of each
+    of ``PER_ELEMENT`` (in the constructor's order; ``INTEGER`` among them are int64, the
+    rest float64); ``DAMPING`` names the array whose positive entries make the force read v."""
+
+    ARITY = 2
+    PER_ELEMENT = ("rest", "ks", "kd")
+    INTEGER = ()
+    DAMPING = "kd"
+    WHAT = "element"  # the element's name in error messages
+
+    def _check_elements(self, signed=(), positive=()) -> np.ndarray:
+        """Normalise ``idx`` to (m, ARITY) int64 and each float per-element array to (m,)
+        float64 (scalars broadcast); each must be finite, and >= 0 unless ``signed``,
+        > 0 if ``positive``. Returns idx."""
+        idx = np.ascontiguousarray(self.idx, dtype=np.int64).reshape(-1, self.ARITY)
+        object.__setattr__(self, "idx", idx)
+        for name in self.PER_ELEMENT:
+            a = np.asarray(getattr(self, name))
+            if name in self.INTEGER:
+                a = np.ascontiguousarray(np.broadcast_to(a, (idx.shape[0],)), dtype=np.int64)
+            else:
+                a = np.ascontiguousarray(np.broadcast_to(a.astype(np.float64), (idx.shape[0],))).copy()
+                need = "finite" if name in signed else "finite and " + ("> 0" if name in positive else ">= 0")
+                low = a > 0 if name in positive else (a >= 0 if name not in signed else True)
+                if not np.all(np.isfinite(a) & low):
+                    raise ValueError(f"{self.WHAT} {name} must be {need}")
+            object.__setattr__(self, name, a)
+        return idx
+
+    @classmethod
+    def concatenate(cls, parts):
+        """One force holding the elements of ``parts`` (of this type), in order."""
+        parts = list(parts)
+        return cls(np.concatenate([p.idx for p in parts]).reshape(-1, cls.ARITY),
+                   *(np.concatenate([getattr(p, name) for p in parts]) for name in cls.PER_ELEMENT))
+
+    @property
+    def m(self) -> int:
+        return self.idx.shape[0]
+
+    @property
+    def active(self) -> bool:
+        return self.m > 0
+
+    @property
+    def velocity_dependent(self) -> bool:
+        return bool(np.any(getattr(self, self.DAMPING) > 0))

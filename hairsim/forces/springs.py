@@ -5,19 +5,11 @@
 
 Potential: E = 1/2 ks (|dx| - r)^2 (the damping term is dissipative).
 
-Two accumulation schemes compute the same law:
-
-* ``_spring_forces_scatter`` evaluates each spring once and adds +f1 / -f1 to its two
-  ends, in spring order. Serial; best for small systems (no thread wake-up).
-* two passes, both parallel and owner-writes: ``_spring_pass`` evaluates each spring
-  once into its own row of a per-spring buffer ``fs`` (m, 3); ``_gather_springs`` then
-  lets every particle sum +/- the rows of its springs, listed in a CSR adjacency in
-  increasing spring order. No two threads ever write the same memory and every sum has
-  a fixed order, so the result is bit-identical at any thread count. The symplectic
-  Euler loop fuses the gather with its kick-drift update (bench/throughput.py).
-
-Which one runs depends only on the number of springs (``PARALLEL_MIN_ITEMS``), never on
-the number of threads.
+Two accumulation schemes compute the same law (``forces/scatter.py``):
+``_spring_forces_scatter`` adds +f1 / -f1 to the two ends, spring by spring (serial);
+``_spring_pass`` writes f1 into the spring's row of a buffer (m, 3) and ``_gather_springs``
+lets every particle sum +/- the rows of its springs (both parallel, owner-writes). The
+symplectic Euler loop fuses the gather with its kick-drift update (bench/throughput.py).
 """
 
 from __future__ import annotations
@@ -28,7 +20,9 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import PARALLEL_MIN_ITEMS, njit, pnjit, prange
-from .protocol import Builtin, register
+from ..linalg.blocks import add_pair
+from .protocol import Elements, register
+from .scatter import Scatter, build_adjacency, scatter
 
 
 @njit(inline="always")
@@ -54,12 +48,7 @@ def _spring_forces_scatter(x, v, first, second, rest, ks, kd, f):
         i = first[s]
         j = second[s]
         f0, f1, f2 = _spring_force(x, v, i, j, rest[s], ks[s], kd[s])
-        f[i, 0] += f0
-        f[i, 1] += f1
-        f[i, 2] += f2
-        f[j, 0] -= f0
-        f[j, 1] -= f1
-        f[j, 2] -= f2
+        add_pair(f, i, j, f0, f1, f2)
 
 
 @pnjit
@@ -102,29 +91,29 @@ def _gather_springs(fs, ptr, edge, f):
 
 
 @njit
-def _accumulate_springs(x, v, first, second, rest, ks, kd, ptr, edge, fs, f):
+def _accumulate_springs(x, v, first, second, rest, ks, kd, sc, f):
     """Add all spring forces into f. With an adjacency (large systems) run the parallel
-    spring pass into ``fs``, then the owner-computes gather into ``f``."""
+    spring pass into the scatter's buffer, then the owner-computes gather into ``f``."""
     if first.shape[0] == 0:
         return
-    if ptr.shape[0] > 1:
-        _spring_pass(x, v, first, second, rest, ks, kd, fs)
-        _gather_springs(fs, ptr, edge, f)
+    if sc.ptr.shape[0] > 1:
+        _spring_pass(x, v, first, second, rest, ks, kd, sc.buf)
+        _gather_springs(sc.buf, sc.ptr, sc.entry, f)
     else:
         _spring_forces_scatter(x, v, first, second, rest, ks, kd, f)
 
 
 @njit
-def _spring_energy(x, first, second, rest, ks):
+def _energy(force, x, m, t):
     e = 0.0
-    for s in range(first.shape[0]):
-        i = first[s]
-        j = second[s]
+    for s in range(force.first.shape[0]):
+        i = force.first[s]
+        j = force.second[s]
         d0 = x[i, 0] - x[j, 0]
         d1 = x[i, 1] - x[j, 1]
         d2 = x[i, 2] - x[j, 2]
-        stretch = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - rest[s]
-        e += 0.5 * ks[s] * stretch * stretch
+        stretch = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - force.rest[s]
+        e += 0.5 * force.ks[s] * stretch * stretch
     return e
 
 
@@ -185,9 +174,7 @@ class SpringsPacked(NamedTuple):
     rest: np.ndarray
     ks: np.ndarray
     kd: np.ndarray
-    ptr: np.ndarray
-    edge: np.ndarray
-    fs: np.ndarray  # (m, 3) or (0, 3) scratch of the two-pass kernels
+    scatter: Scatter  # of the force on the first end (m, 3)
     b0: int  # first pair row in the Jacobian blocks
 
 
@@ -195,13 +182,7 @@ class SpringsPacked(NamedTuple):
 def _accumulate(force, x, v, m, t, f):
     if force.first.shape[0] == 0:
         return  # (the attached springs of most runs): no call at all
-    _accumulate_springs(x, v, force.first, force.second, force.rest, force.ks, force.kd, force.ptr, force.edge,
-                        force.fs, f)
-
-
-@njit(inline="always")
-def _energy(force, x, m, t):
-    return _spring_energy(x, force.first, force.second, force.rest, force.ks)
+    _accumulate_springs(x, v, force.first, force.second, force.rest, force.ks, force.kd, force.scatter, f)
 
 
 @njit(inline="always")
@@ -216,25 +197,12 @@ def _jacobian(force, x, v, m, t, blocks):
 
 @njit(inline="always")
 def _fused(force, x, v, f, use_f, a0, a1, a2, m, inv_mass, h):
-    _spring_pass(x, v, force.first, force.second, force.rest, force.ks, force.kd, force.fs)
-    _gather_kick_drift(x, v, f, use_f, a0, a1, a2, m, force.fs, force.ptr, force.edge, inv_mass, h)
+    sc = force.scatter
+    _spring_pass(x, v, force.first, force.second, force.rest, force.ks, force.kd, sc.buf)
+    _gather_kick_drift(x, v, f, use_f, a0, a1, a2, m, sc.buf, sc.ptr, sc.entry, inv_mass, h)
 
 
 register(SpringsPacked, _accumulate, _energy, _jacobian, fused_kick_drift=_fused)
-
-
-def build_adjacency(idx: np.ndarray, n: int):
-    """CSR adjacency of elements per particle, for ``n`` particles and ``idx`` (m, k).
-
-    Returns ``ptr`` (n+1,) int64 and ``edge`` (k m,) int64, where particle i's entries are
-    ``edge[ptr[i]:ptr[i+1]]``, each encoded as k e + slot (springs: k = 2, slot 0 when i is
-    the spring's first particle; altitude terms: k = 4), in increasing element order.
-    """
-    ends = idx.reshape(-1)
-    edge = np.argsort(ends, kind="stable").astype(np.int64)
-    ptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(ends, minlength=n), out=ptr[1:])
-    return ptr, edge
 
 
 def _empty_index():
@@ -242,7 +210,7 @@ def _empty_index():
 
 
 @dataclass(frozen=True)
-class Springs(Builtin):
+class Springs(Elements):
     """Damped springs between particle pairs.
 
     Attributes
@@ -271,25 +239,17 @@ class Springs(Builtin):
     # CSR adjacency for the parallel two-pass kernels; empty selects the serial scatter.
     ptr: np.ndarray = field(default_factory=_empty_index, repr=False, compare=False)
     edge: np.ndarray = field(default_factory=_empty_index, repr=False, compare=False)
+    WHAT = "spring"
 
     def __post_init__(self):
-        idx = np.ascontiguousarray(self.idx, dtype=np.int64).reshape(-1, 2)
+        idx = self._check_elements()
         m = idx.shape[0]
-        arrays = {}
-        for name in ("rest", "ks", "kd"):
-            a = np.ascontiguousarray(np.broadcast_to(np.asarray(getattr(self, name), dtype=np.float64), (m,)))
-            if not np.all(np.isfinite(a)) or np.any(a < 0):
-                raise ValueError(f"spring {name} must be finite and >= 0")
-            arrays[name] = a.copy()
         if m and idx.min() < 0:
             raise ValueError("spring indices must be >= 0")
         if m and np.any(idx[:, 0] == idx[:, 1]):
             raise ValueError("a spring must join two different particles")
-        object.__setattr__(self, "idx", idx)
         object.__setattr__(self, "first", idx[:, 0].copy())
         object.__setattr__(self, "second", idx[:, 1].copy())
-        for name, a in arrays.items():
-            object.__setattr__(self, name, a)
         if self.kernel not in ("auto", "serial", "parallel"):
             raise ValueError(f"spring kernel must be auto, serial or parallel, got {self.kernel!r}")
         parallel = self.kernel == "parallel" or (self.kernel == "auto" and m >= PARALLEL_MIN_ITEMS)
@@ -306,28 +266,6 @@ class Springs(Builtin):
             rest = np.linalg.norm(x[idx[:, 0]] - x[idx[:, 1]], axis=1)
         return cls(idx, rest, ks, kd, kernel)
 
-    @classmethod
-    def concatenate(cls, parts) -> "Springs":
-        parts = list(parts)
-        return cls(
-            np.concatenate([p.idx for p in parts]).reshape(-1, 2),
-            np.concatenate([p.rest for p in parts]),
-            np.concatenate([p.ks for p in parts]),
-            np.concatenate([p.kd for p in parts]),
-        )
-
-    @property
-    def m(self) -> int:
-        return self.idx.shape[0]
-
-    @property
-    def velocity_dependent(self) -> bool:
-        return bool(np.any(self.kd > 0))
-
-    @property
-    def active(self) -> bool:
-        return self.m > 0
-
     @property
     def fuses(self) -> bool:
         return self.ptr.shape[0] > 1
@@ -340,9 +278,8 @@ class Springs(Builtin):
         return {"pair": self.idx}
 
     def pack(self, offsets: dict) -> SpringsPacked:
-        fs = np.empty((self.m if self.ptr.shape[0] > 1 else 0, 3))
-        return SpringsPacked(self.first, self.second, self.rest, self.ks, self.kd, self.ptr, self.edge, fs,
-                             int(offsets.get("pair", 0)))
+        return SpringsPacked(self.first, self.second, self.rest, self.ks, self.kd,
+                             scatter(self.ptr, self.edge, self.m, 3), int(offsets.get("pair", 0)))
 
     def strain(self, x) -> np.ndarray:
         """Relative stretch (|dx| - r) / r per spring (m,); 0 where r == 0."""

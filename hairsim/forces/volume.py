@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import njit
-from .protocol import Builtin, register
+from .protocol import Elements, register
 
 
 class VolumePacked(NamedTuple):
@@ -114,7 +114,7 @@ def signed_volumes(x: np.ndarray, tets: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class VolumeSprings(Builtin):
+class VolumeSprings(Elements):
     """Tetrahedra that resist the change of their volume.
 
     Attributes
@@ -134,28 +134,13 @@ class VolumeSprings(Builtin):
     k: np.ndarray
     c: np.ndarray
     label = "volume springs"  # what ``Body.counts`` calls them
+    ARITY = 4
+    PER_ELEMENT = ("rest", "k", "c")
+    DAMPING = "c"
+    WHAT = "volume spring"
 
     def __post_init__(self):
-        idx = np.ascontiguousarray(self.idx, dtype=np.int64).reshape(-1, 4)
-        object.__setattr__(self, "idx", idx)
-        for name in ("rest", "k", "c"):
-            a = np.ascontiguousarray(np.broadcast_to(np.asarray(getattr(self, name), dtype=np.float64),
-                                                     (idx.shape[0],))).copy()
-            if not np.all(np.isfinite(a)) or np.any(a < 0) or (name == "rest" and np.any(a == 0)):
-                raise ValueError(f"volume spring {name} must be finite and " + ("> 0" if name == "rest" else ">= 0"))
-            object.__setattr__(self, name, a)
-
-    @property
-    def m(self) -> int:
-        return self.idx.shape[0]
-
-    @property
-    def active(self) -> bool:
-        return self.m > 0
-
-    @property
-    def velocity_dependent(self) -> bool:
-        return bool(np.any(self.c > 0))
+        self._check_elements(positive=("rest",))
 
     def blocks(self, n: int) -> dict:
         return {"rank": self.idx}
@@ -175,12 +160,6 @@ class VolumeSprings(Builtin):
         flip = vol < 0
         tets[flip, 2], tets[flip, 3] = tets[flip, 3], tets[flip, 2].copy()
         return cls(tets, np.abs(vol), k, c)
-
-    @classmethod
-    def concatenate(cls, parts) -> "VolumeSprings":
-        parts = list(parts)
-        return cls(np.concatenate([p.idx for p in parts]).reshape(-1, 4), np.concatenate([p.rest for p in parts]),
-                   np.concatenate([p.k for p in parts]), np.concatenate([p.c for p in parts]))
 
     def volumes(self, x) -> np.ndarray:
         """Current signed volumes (T,) [m^3]."""

@@ -66,6 +66,18 @@ def couplings(blocks: Blocks) -> np.ndarray:
 
 # -- one element's product, shared by the serial and the chunk-parallel loops ---------------
 @njit(inline="always")
+def add_pair(out, i, j, t0, t1, t2):
+    """out[i] += t and out[j] -= t: what a central pair adds (a spring's force, a pair
+    block's product)."""
+    out[i, 0] += t0
+    out[i, 1] += t1
+    out[i, 2] += t2
+    out[j, 0] -= t0
+    out[j, 1] -= t1
+    out[j, 2] -= t2
+
+
+@njit(inline="always")
 def _point_one(b, hk, hd, p, out, e):
     i = b.point_idx[e]
     w = hk * b.point_k[e] + hd * b.point_c[e]
@@ -85,12 +97,7 @@ def _pair_one(b, hk, hd, p, out, e):
     t0 = alpha * a * e0 + beta * (w0 - a * e0)
     t1 = alpha * a * e1 + beta * (w1 - a * e1)
     t2 = alpha * a * e2 + beta * (w2 - a * e2)
-    out[i, 0] += t0
-    out[i, 1] += t1
-    out[i, 2] += t2
-    out[j, 0] -= t0
-    out[j, 1] -= t1
-    out[j, 2] -= t2
+    add_pair(out, i, j, t0, t1, t2)
 
 
 @njit(inline="always")
