@@ -44,8 +44,6 @@ coplanarity times), ``broadphase`` (the spatial hash and the candidate lists), `
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 from .broadphase import candidates, no_lists, overlapping, skin
 from .filter import CCD_PASSES, PUSH, SEPARATE, ZONE_PASSES, resolve
 from .geometry import closest_on_segments, closest_on_triangle, coplanar_times, point_triangle_distance, \

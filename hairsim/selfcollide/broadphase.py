@@ -118,16 +118,6 @@ def _shares_ee(sc, k, j):
 
 
 @njit(inline="always")
-def _reach(u, ids, w, n, h):
-    """How far the pair's gap can close along n over the substep (at most)."""
-    s = 0.0
-    for q in range(4):
-        i = ids[q]
-        s += abs(w[q]) * np.sqrt(u[i, 0] * u[i, 0] + u[i, 1] * u[i, 1] + u[i, 2] * u[i, 2])
-    return h * s
-
-
-@njit(inline="always")
 def _rest_close_pt(sc, k, j, thick):
     if sc.point_obj[k] != sc.tri_obj[j]:
         return False
@@ -177,6 +167,20 @@ def skin(sc):
 
 
 @njit
+def _can_collide(sc, raw, family):
+    """The pairs of ``raw`` (point-triangle: family 0, edge-edge: 1) less mesh neighbours,
+    in canonical order."""
+    keep = np.zeros(raw.shape[0], np.bool_)
+    for q in range(raw.shape[0]):
+        k, j = raw[q, 0], raw[q, 1]
+        if family == 0:
+            keep[q] = not (_shares_pt(sc, k, j) or _rest_close_pt(sc, k, j, sc.point_half[k] + sc.tri_half[j]))
+        else:
+            keep[q] = not (_shares_ee(sc, k, j) or _rest_close_ee(sc, k, j, sc.edge_half[k] + sc.edge_half[j]))
+    return _canonical(raw[keep])
+
+
+@njit
 def candidates(sc, xlo, xhi):
     """(point-triangle pairs, edge-edge pairs) whose swept boxes, inflated by their half
     thicknesses, can overlap while no particle leaves its box [xlo, xhi] (n, 3) grown by
@@ -188,21 +192,11 @@ def candidates(sc, xlo, xhi):
     if ntri > 0:
         lo_p, hi_p = _static_boxes(xlo, xhi, sc.points.reshape(npt, 1), sc.point_half, pad)
         lo_t, hi_t = _static_boxes(xlo, xhi, sc.tris, sc.tri_half, pad)
-        raw = overlapping(lo_p, hi_p, lo_t, hi_t, False)
-        keep = np.zeros(raw.shape[0], np.bool_)
-        for q in range(raw.shape[0]):
-            k, j = raw[q, 0], raw[q, 1]
-            keep[q] = not (_shares_pt(sc, k, j) or _rest_close_pt(sc, k, j, sc.point_half[k] + sc.tri_half[j]))
-        pt = _canonical(raw[keep])
+        pt = _can_collide(sc, overlapping(lo_p, hi_p, lo_t, hi_t, False), 0)
     ee = np.zeros((0, 2), np.int64)
     if ned > 1:
         lo_e, hi_e = _static_boxes(xlo, xhi, sc.edges, sc.edge_half, pad)
-        raw = overlapping(lo_e, hi_e, lo_e, hi_e, True)
-        keep = np.zeros(raw.shape[0], np.bool_)
-        for q in range(raw.shape[0]):
-            k, j = raw[q, 0], raw[q, 1]
-            keep[q] = not (_shares_ee(sc, k, j) or _rest_close_ee(sc, k, j, sc.edge_half[k] + sc.edge_half[j]))
-        ee = _canonical(raw[keep])
+        ee = _can_collide(sc, overlapping(lo_e, hi_e, lo_e, hi_e, True), 1)
     return pt, ee
 
 

@@ -9,7 +9,7 @@ import numpy as np
 from .._jit import njit
 from .broadphase import _boxes_meet, _valid, no_lists
 from .geometry import _add, _dot, _scale, _sub
-from .pairs import TOUCH, _ccd_edge_edge, _ccd_point_triangle, _edge_edge, _point_triangle, _relative
+from .pairs import TOUCH, _ccd_edge_edge, _ccd_point_triangle, _edge_edge, _members, _point_triangle, _relative
 
 PUSH = 0.1  # of the overlap recovered per substep (Bridson's repulsion bound)
 SEPARATE = 0.01  # x thickness / h: the separating normal velocity a collision impulse leaves
@@ -69,24 +69,17 @@ def _repel(ids, w, d, n, thick, mu, u, v, inv_mass, h):
 
 @njit
 def _proximity(sc, pt_pairs, ee_pairs, x0, u, v, inv_mass, h):
-    for q in range(pt_pairs.shape[0]):
-        k, j = pt_pairs[q, 0], pt_pairs[q, 1]
-        if not _boxes_meet(x0, u, h, (sc.points[k], sc.tris[j, 0], sc.tris[j, 1], sc.tris[j, 2]), 1,
-                           sc.point_half[k], sc.tri_half[j]):
-            continue
-        ids, w, d, n = _point_triangle(sc, k, j, x0)
-        thick = sc.point_half[k] + sc.tri_half[j]
-        if d < thick + _reach(u, ids, w, n, h):
-            _repel(ids, w, d, n, thick, 0.5 * (sc.point_mu[k] + sc.tri_mu[j]), u, v, inv_mass, h)
-    for q in range(ee_pairs.shape[0]):
-        k, j = ee_pairs[q, 0], ee_pairs[q, 1]
-        if not _boxes_meet(x0, u, h, (sc.edges[k, 0], sc.edges[k, 1], sc.edges[j, 0], sc.edges[j, 1]), 2,
-                           sc.edge_half[k], sc.edge_half[j]):
-            continue
-        ids, w, d, n = _edge_edge(sc, k, j, x0)
-        thick = sc.edge_half[k] + sc.edge_half[j]
-        if d < thick + _reach(u, ids, w, n, h):
-            _repel(ids, w, d, n, thick, 0.5 * (sc.edge_mu[k] + sc.edge_mu[j]), u, v, inv_mass, h)
+    for family in range(2):
+        pairs = pt_pairs if family == 0 else ee_pairs
+        for q in range(pairs.shape[0]):
+            k, j = pairs[q, 0], pairs[q, 1]
+            ids, m, half_a, half_b, mu = _members(sc, family, k, j)
+            if not _boxes_meet(x0, u, h, ids, m, half_a, half_b):
+                continue
+            ids, w, d, n = _point_triangle(sc, k, j, x0) if family == 0 else _edge_edge(sc, k, j, x0)
+            thick = half_a + half_b
+            if d < thick + _reach(u, ids, w, n, h):
+                _repel(ids, w, d, n, thick, mu, u, v, inv_mass, h)
 
 
 @njit
@@ -100,21 +93,15 @@ def _collisions(sc, pt_pairs, ee_pairs, x0, u, v, inv_mass, h, respond, hits):
         pairs = pt_pairs if family == 0 else ee_pairs
         for q in range(pairs.shape[0]):
             k, j = pairs[q, 0], pairs[q, 1]
+            ids, m, half_a, half_b, mu = _members(sc, family, k, j)
             # only pairs whose swept boxes come within the touching distance can touch
+            if not _boxes_meet(x0, u, h, ids, m, TOUCH * half_a, TOUCH * half_b):
+                continue
             if family == 0:
-                ids = (sc.points[k], sc.tris[j, 0], sc.tris[j, 1], sc.tris[j, 2])
-                if not _boxes_meet(x0, u, h, ids, 1, TOUCH * sc.point_half[k], TOUCH * sc.tri_half[j]):
-                    continue
                 hit, tc, w, n = _ccd_point_triangle(sc, k, j, x0, u, h, roots)
-                thick = sc.point_half[k] + sc.tri_half[j]
-                mu = 0.5 * (sc.point_mu[k] + sc.tri_mu[j])
             else:
-                ids = (sc.edges[k, 0], sc.edges[k, 1], sc.edges[j, 0], sc.edges[j, 1])
-                if not _boxes_meet(x0, u, h, ids, 2, TOUCH * sc.edge_half[k], TOUCH * sc.edge_half[j]):
-                    continue
                 hit, tc, w, n = _ccd_edge_edge(sc, k, j, x0, u, h, roots)
-                thick = sc.edge_half[k] + sc.edge_half[j]
-                mu = 0.5 * (sc.edge_mu[k] + sc.edge_mu[j])
+            thick = half_a + half_b
             if not hit:
                 continue
             vn = _dot(_relative(u, ids, w), n)

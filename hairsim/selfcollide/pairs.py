@@ -4,7 +4,6 @@ four points touch (continuous collision detection, Bridson et al. 2002, 6.4)."""
 
 from __future__ import annotations
 
-
 from .._jit import njit
 from .geometry import (_at, _cross, _dot, _lerp, _row, _scale, _sub, _tri_point, _unit, closest_on_segments,
                        closest_on_triangle, coplanar_times)
@@ -21,6 +20,18 @@ def _relative(u, ids, w):
         r1 += w[q] * u[i, 1]
         r2 += w[q] * u[i, 2]
     return (r0, r1, r2)
+
+
+@njit(inline="always")
+def _members(sc, family, k, j):
+    """(particles, how many of them are the first primitive's, its half thickness, the
+    other's, the pair's friction) of pair (k, j): point k and triangle j (family 0), or
+    edges k and j (family 1)."""
+    if family == 0:
+        return ((sc.points[k], sc.tris[j, 0], sc.tris[j, 1], sc.tris[j, 2]), 1, sc.point_half[k], sc.tri_half[j],
+                0.5 * (sc.point_mu[k] + sc.tri_mu[j]))
+    return ((sc.edges[k, 0], sc.edges[k, 1], sc.edges[j, 0], sc.edges[j, 1]), 2, sc.edge_half[k], sc.edge_half[j],
+            0.5 * (sc.edge_mu[k] + sc.edge_mu[j]))
 
 
 @njit

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hairsim import selfcollide as S
+from hairsim.selfcollide import filter as F
 
 from .geometry import edge_triangle_intersections
 
@@ -116,12 +117,12 @@ def test_impact_zones_end_every_collision_and_keep_momentum():
     pk, x0, x, v, inv_mass, tris = _two_sheets(100.0, h)
     u = (x - x0) / h
     lists = S.candidates(pk, np.minimum(x0, x), np.maximum(x0, x)) + (np.minimum(x0, x), np.maximum(x0, x))
-    hits, count = S._collisions(pk, lists[0], lists[1], x0, u, v, inv_mass, h, False, np.empty((4, 4), np.int64))
+    hits, count = F._collisions(pk, lists[0], lists[1], x0, u, v, inv_mass, h, False, np.empty((4, 4), np.int64))
     assert count > 0
     p0 = u.sum(axis=0)
-    lists, passes = S._zones(pk, lists, x0, u, v, inv_mass, h, hits, count)
+    lists, passes = F._zones(pk, lists, x0, u, v, inv_mass, h, hits, count)
     assert passes <= S.ZONE_PASSES
-    assert S._collisions(pk, lists[0], lists[1], x0, u, v, inv_mass, h, False, hits)[1] == 0
+    assert F._collisions(pk, lists[0], lists[1], x0, u, v, inv_mass, h, False, hits)[1] == 0
     assert np.allclose(u.sum(axis=0), p0, atol=1e-12)
     for s in np.linspace(0.0, 1.0, 11):  # no intersection anywhere along the motion
         assert edge_triangle_intersections(x0 + s * h * u, tris) == 0
@@ -172,7 +173,7 @@ def test_a_vertex_passing_a_tilting_triangle_is_stopped():
     pk = S.pack([(tris[:1], np.zeros((0, 2)), 0.005, 0.3), (tris[1:], np.zeros((0, 2)), 0.005, 0.3)], x0)
     v = (x - x0) / h
     lists = S.candidates(pk, np.minimum(x0, x), np.maximum(x0, x))
-    assert S._collisions(pk, *lists, x0, v, v.copy(), np.ones(6), h, False, np.empty((4, 4), np.int64))[1] > 0
+    assert F._collisions(pk, *lists, x0, v, v.copy(), np.ones(6), h, False, np.empty((4, 4), np.int64))[1] > 0
     S.resolve(pk, S.no_lists(), x0, x, v, np.ones(6), h, np.zeros(3))
     for s in np.linspace(0.0, 1.0, 41):
         assert edge_triangle_intersections(x0 + s * (x - x0), tris) == 0
