@@ -24,7 +24,7 @@ end point only).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -44,24 +44,27 @@ PLANE, SPHERE, CAPSULE = 0, 1, 2
 BOUNCE_THRESHOLD = 0.2
 
 
+@dataclass(frozen=True, kw_only=True)
+class _Surface:
+    """What every collider's surface has: restitution k_r, Coulomb friction mu, the contact
+    distance eps [m] and the speed [m/s] below which an impact is inelastic."""
+
+    restitution: float = 0.0
+    friction: float = 0.0
+    eps: float = 1e-4
+    bounce_threshold: float = BOUNCE_THRESHOLD
+
+
 @dataclass(frozen=True)
-class Plane:
+class Plane(_Surface):
     point: tuple = (0.0, 0.0, 0.0)
     normal: tuple = (0.0, 0.0, 1.0)
-    restitution: float = 0.0
-    friction: float = 0.0
-    eps: float = 1e-4
-    bounce_threshold: float = BOUNCE_THRESHOLD
 
 
 @dataclass(frozen=True)
-class Sphere:
+class Sphere(_Surface):
     center: tuple = (0.0, 0.0, 0.0)
     radius: float = 0.1
-    restitution: float = 0.0
-    friction: float = 0.0
-    eps: float = 1e-4
-    bounce_threshold: float = BOUNCE_THRESHOLD
     times: tuple = ()  # keyframed centre: times (k,) [s] and centers (k, 3) [m]
     centers: tuple = ()
 
@@ -74,14 +77,10 @@ class Sphere:
 
 
 @dataclass(frozen=True)
-class Capsule:
+class Capsule(_Surface):
     a: tuple = (0.0, 0.0, 0.0)
     b: tuple = (0.0, 0.0, 1.0)
     radius: float = 0.05
-    restitution: float = 0.0
-    friction: float = 0.0
-    eps: float = 1e-4
-    bounce_threshold: float = BOUNCE_THRESHOLD
 
 
 class ColliderModel(NamedTuple):

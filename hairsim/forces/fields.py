@@ -21,7 +21,7 @@ Kinds (all kernels njit, one row of ``PARAMS_WIDTH`` floats per field):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -128,13 +128,16 @@ def _unit(a, what):
     return a / norm
 
 
+@dataclass(frozen=True, kw_only=True)
 class _Field(Builtin):
-    """Shared plumbing: the parameter row and its packing. Fields have no Jacobian: the
-    implicit integrators treat them explicitly."""
+    """Shared plumbing: the mode ("force": magnitudes are forces; "drag": speeds, which pull
+    each particle's velocity towards the field's with ``coupling`` [N s/m]), the parameter
+    row and its packing. Fields have no Jacobian: the implicit integrators treat them
+    explicitly."""
 
-    mode: str
-    coupling: float
-    params: np.ndarray  # (PARAMS_WIDTH,) set in __post_init__
+    mode: str = "drag"
+    coupling: float = 0.01
+    params: np.ndarray = field(default=None, init=False, repr=False, compare=False)  # (PARAMS_WIDTH,)
 
     @property
     def velocity_dependent(self) -> bool:
@@ -178,8 +181,6 @@ class Wind(_Field):
     gust_amplitude: float = 0.0
     gust_frequency: float = 0.0
     phase: float = 0.0
-    mode: str = "drag"
-    coupling: float = 0.01
 
     def _fill(self, row):
         row[3:6] = _unit(self.direction, "wind direction")
@@ -196,8 +197,6 @@ class Vortex(_Field):
     axis: tuple = (0.0, 0.0, 1.0)
     strength: float = 1.0
     core: float = 0.1
-    mode: str = "drag"
-    coupling: float = 0.01
 
     def _fill(self, row):
         if not self.core > 0:
@@ -217,8 +216,7 @@ class Attractor(_Field):
     strength: float = 1.0
     falloff: float = 2.0
     eps: float = 0.05
-    mode: str = "force"
-    coupling: float = 0.01
+    mode: str = field(default="force", kw_only=True)
 
     def _fill(self, row):
         if not self.eps > 0 or self.falloff < 0:

@@ -71,12 +71,13 @@ def _fields(path, spec):
         try:
             if fd["kind"] == "wind":
                 fields.append(Wind(tuple(fd["direction"]), fd["speed"], fd["gust_amplitude"], fd["gust_frequency"],
-                                   fd["phase"], mode, 0.0))
+                                   fd["phase"], mode=mode, coupling=0.0))
             elif fd["kind"] == "vortex":
-                fields.append(Vortex(tuple(fd["center"]), tuple(fd["axis"]), fd["strength"], fd["core"], mode, 0.0))
+                fields.append(Vortex(tuple(fd["center"]), tuple(fd["axis"]), fd["strength"], fd["core"], mode=mode,
+                                     coupling=0.0))
             else:
-                fields.append(Attractor(tuple(fd["center"]), fd["strength"], fd["falloff"], fd["softening"], mode,
-                                        0.0))
+                fields.append(Attractor(tuple(fd["center"]), fd["strength"], fd["falloff"], fd["softening"],
+                                        mode=mode, coupling=0.0))
         except ValueError as exc:
             raise SceneError(f"{path}: [[field]] #{i + 1}", str(exc)) from None
     return fields
