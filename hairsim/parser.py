@@ -48,25 +48,7 @@ def build_parser(handlers: dict) -> argparse.ArgumentParser:
                                            "one self-contained page")
     report.add_argument("dir")
     report.set_defaults(func=handlers["report"])
-    sw = sub.add_parser("sweep", help="run a scene over a grid or random sample of parameters on Dask",
-                        description="Each run is `hairsim run SCENE --set PATH=VALUE ...` in DIR/runs/<id>/; the table "
-                        "is DIR/sweep.json and DIR/sweep.csv. Runs on a LocalCluster with one single-threaded worker "
-                        "per core, or on --scheduler. See docs/sweeps.md.")
-    sw.add_argument("scene")
-    sw.add_argument("--out", help="sweep folder (default out/<scene stem>-sweep)")
-    sw.add_argument("--param", action="append", metavar="PATH=VALUES",
-                    help="a swept key: PATH=v1,v2,... or PATH=LO:HI:lin|log:COUNT (repeatable; several form a grid)")
-    sw.add_argument("--samples", type=int, help="draw N random runs from the ranges instead of the grid")
-    sw.add_argument("--seed", type=int, default=0, help="seed of --samples (default 0)")
-    where = sw.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
-    where.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://host:8786")
-    sw.add_argument("--gather", action="store_true",
-                    help="workers send each run's files back and this process writes them (no shared filesystem)")
-    sw.add_argument("--resume", action="store_true", help="finish a sweep in --out: skip runs already completed")
-    sw.add_argument("--no-render", action="store_true", help="write no PNG frames and no video in the runs")
-    sw.add_argument("--quiet", action="store_true", help="no progress and no summary line")
-    sw.set_defaults(func=handlers["sweep"])
+    _add_sweep(sub, handlers)
     from .interact import GESTURES, KEYS  # noqa: E402 (the play help lists them)
 
     play = sub.add_parser("play", help="play a scene live, or build a mass-spring toy with the mouse",
@@ -90,3 +72,25 @@ def build_parser(handlers: dict) -> argparse.ArgumentParser:
     demo.add_argument("--integrator", default="symplectic_euler", help="integrator name (default symplectic_euler)")
     demo.set_defaults(func=handlers["demo"])
     return parser
+
+
+def _add_sweep(sub, handlers) -> None:
+    sw = sub.add_parser("sweep", help="run a scene over a grid or random sample of parameters on Dask",
+                        description="Each run is `hairsim run SCENE --set PATH=VALUE ...` in DIR/runs/<id>/; the table "
+                        "is DIR/sweep.json and DIR/sweep.csv. Runs on a LocalCluster with one single-threaded worker "
+                        "per core, or on --scheduler. See docs/sweeps.md.")
+    sw.add_argument("scene")
+    sw.add_argument("--out", help="sweep folder (default out/<scene stem>-sweep)")
+    sw.add_argument("--param", action="append", metavar="PATH=VALUES",
+                    help="a swept key: PATH=v1,v2,... or PATH=LO:HI:lin|log:COUNT (repeatable; several form a grid)")
+    sw.add_argument("--samples", type=int, help="draw N random runs from the ranges instead of the grid")
+    sw.add_argument("--seed", type=int, default=0, help="seed of --samples (default 0)")
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    where.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://host:8786")
+    sw.add_argument("--gather", action="store_true",
+                    help="workers send each run's files back and this process writes them (no shared filesystem)")
+    sw.add_argument("--resume", action="store_true", help="finish a sweep in --out: skip runs already completed")
+    sw.add_argument("--no-render", action="store_true", help="write no PNG frames and no video in the runs")
+    sw.add_argument("--quiet", action="store_true", help="no progress and no summary line")
+    sw.set_defaults(func=handlers["sweep"])

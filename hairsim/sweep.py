@@ -44,31 +44,45 @@ FIGURES = ("final_energy", "max_strain", "max_speed", "sim_wall_s", "wall_s")
 
 
 @dataclass
-class Param:
-    """One swept key: explicit ``values``, or a range lo:hi:kind:count."""
+class Values:
+    """One swept key with explicit ``values``."""
 
     path: str
-    values: list | None = None
-    lo: float | None = None
-    hi: float | None = None
-    kind: str = "lin"
-    count: int = 0
+    values: list
 
     def grid(self) -> list:
-        if self.values is not None:
-            return list(self.values)
-        if self.kind == "log":
-            vals = np.geomspace(self.lo, self.hi, self.count)
-        else:
-            vals = np.linspace(self.lo, self.hi, self.count)
-        return [coerce(self.path, float(v)) for v in vals]
+        return list(self.values)
 
     def draw(self, rng) -> object:
-        if self.values is not None:
-            return self.values[int(rng.integers(len(self.values)))]
+        return self.values[int(rng.integers(len(self.values)))]
+
+    @property
+    def count(self) -> int:
+        return len(self.values)
+
+
+@dataclass
+class Span:
+    """One swept key over a range: ``count`` values from lo to hi, evenly (``lin``) or
+    geometrically (``log``) spaced; random draws are uniform in the value or its log."""
+
+    path: str
+    lo: float
+    hi: float
+    kind: str
+    count: int
+
+    def grid(self) -> list:
+        spaced = np.geomspace if self.kind == "log" else np.linspace
+        return [coerce(self.path, float(v)) for v in spaced(self.lo, self.hi, self.count)]
+
+    def draw(self, rng) -> object:
         if self.kind == "log":
             return coerce(self.path, float(np.exp(rng.uniform(np.log(self.lo), np.log(self.hi)))))
         return coerce(self.path, float(rng.uniform(self.lo, self.hi)))
+
+
+Param = Values | Span
 
 
 def _split_top_level(text: str) -> list[str]:
@@ -114,11 +128,11 @@ def parse_param(text: str) -> Param:
                                     f"got {parts[-1]!r}")
         if kind == "log" and (lo <= 0 or hi <= 0):
             raise SceneError(where, f"'{path}': a log range needs positive ends, got {lo} and {hi}")
-        return Param(path, lo=float(lo), hi=float(hi), kind=kind, count=count)
+        return Span(path, float(lo), float(hi), kind, count)
     values = [coerce(path, parse_value(v)) for v in _split_top_level(spec)]
     if not values:
         raise SceneError(where, f"'{path}': no values in {spec!r}")
-    return Param(path, values=values)
+    return Values(path, values)
 
 
 def plan(params: list[Param], samples: int | None = None, seed: int = 0) -> list[dict]:
@@ -128,7 +142,7 @@ def plan(params: list[Param], samples: int | None = None, seed: int = 0) -> list
             raise SceneError("--samples", f"must be from 1 to {MAX_RUNS:,}, got {samples}")
         rng = np.random.default_rng(seed)
         return [{p.path: p.draw(rng) for p in params} for _ in range(samples)]
-    total = math.prod(p.count if p.values is None else len(p.values) for p in params)
+    total = math.prod(p.count for p in params)
     if total > MAX_RUNS:
         raise SceneError("--param", f"the grid has {total:,} runs; at most {MAX_RUNS:,} (fewer values, or --samples)")
     grids = [p.grid() for p in params]

@@ -36,14 +36,13 @@ import numpy as np
 
 from .._jit import njit
 from .. import contact
-from ..forces.protocol import each_accumulate, each_jacobian, energy_all
+from ..forces.protocol import each_accumulate, each_jacobian
 from ..linalg import pcg
+from .line_search import line_search, rounding_floor
 from .protocol import CAPPED, ITERATIONS, NEWTON, RESIDUAL, register
 
 PRECONDITIONERS = pcg.PRECONDITIONERS
 G_SCALE = 9.81  # m/s^2: the gravity impulse h g |m| is the smallest residual scale a step is held to
-ARMIJO = 1e-4
-HALVINGS = 12
 CONTACT_ROUNDS = 4  # solves repeated with the particles that would end inside a collider
 FRICTION_ROUNDS = 2  # solves repeated with the friction decided (contact.friction)
 
@@ -214,70 +213,19 @@ def _newton(integ, forces, colliders, blocks, flags, work, x, v, m, inv_mass, t,
             dv += work.target
             continue
         each_jacobian(forces, x, v, m, t + h, blocks)
-        floor = _rounding_floor(blocks, x, h)
+        floor = rounding_floor(blocks, x, h)
         eta = min(0.5 * integ.tol * ref / gn, 0.5)
         delta[:] = 0.0
         cg_it, _ = pcg.solve(blocks, m, h * h, h, free, g, delta, eta, integ.max_iterations, integ.plan, work.cg,
                              work.count, work.normal)
         stats[ITERATIONS] += cg_it
         stats[NEWTON] += 1
-        alpha = _line_search(forces, blocks, work, x, m, t + h, h, free, integ.plan)
+        alpha = line_search(forces, blocks, work, x, m, t + h, h, free, integ.plan)
         dv += alpha * delta
         it += 1
     stats[RESIDUAL] = max(stats[RESIDUAL], residual)
     if not converged:
         stats[CAPPED] += 1
-
-
-@njit
-def _rounding_floor(blocks, x, h):
-    """The residual below which rounding in the stiffest element decides: 64 eps h k |x|."""
-    k = 0.0
-    for e in range(blocks.pair_k.shape[0]):
-        k = max(k, blocks.pair_k[e], blocks.pair_kx[e])
-    for e in range(blocks.rank_k.shape[0]):
-        k = max(k, blocks.rank_k[e])
-    for e in range(blocks.point_k.shape[0]):
-        k = max(k, blocks.point_k[e])
-    return 64.0 * 2.220446049250313e-16 * h * k * np.abs(x).max() * np.sqrt(x.shape[0])
-
-
-@njit
-def _line_search(forces, blocks, work, x, m, t1, h, free, plan):
-    """The step length along work.delta from the iterate (x, work.dv) that decreases Psi
-    (Armijo), by halving from 1 (at most HALVINGS times). The non-potential forces f - f(x, 0)
-    and the damping C are frozen at the iterate."""
-    delta, dv, f, fpos = work.delta, work.dv, work.f, work.fpos
-    fpos[:] = 0.0
-    each_accumulate(forces, x, work.zero, m, t1, fpos)
-    slope = -pcg.dot(work.rhs, delta, free)  # dPsi/dalpha at 0 (< 0)
-    if slope >= 0.0:
-        return 0.0
-    pcg.product(blocks, m, False, 0.0, 1.0, delta, work.ap, plan)
-    dcd = pcg.dot(delta, work.ap, free)
-    dmd, dvmd, fnp = 0.0, 0.0, 0.0
-    for i in range(x.shape[0]):
-        if free[i]:
-            for c in range(3):
-                dmd += m[i] * delta[i, c] * delta[i, c]
-                dvmd += m[i] * dv[i, c] * delta[i, c]
-                fnp += (f[i, c] - fpos[i, c]) * delta[i, c]
-    phi0 = energy_all(forces, x, m, t1)
-    rounding = 64.0 * 2.220446049250313e-16 * (abs(phi0) + abs(dvmd) + dmd)  # Psi's changes below it are noise
-    xt = work.xt
-    xt[:] = x
-    alpha = 1.0
-    for _ in range(HALVINGS):
-        for i in range(x.shape[0]):
-            if free[i]:
-                for c in range(3):
-                    xt[i, c] = x[i, c] + alpha * h * delta[i, c]
-        dpsi = (alpha * dvmd + 0.5 * alpha * alpha * dmd + (energy_all(forces, xt, m, t1) - phi0)
-                - h * alpha * fnp + 0.5 * h * alpha * alpha * dcd)
-        if dpsi <= ARMIJO * alpha * slope or abs(dpsi) <= rounding:
-            break
-        alpha *= 0.5
-    return alpha
 
 
 @njit(inline="always")

@@ -253,7 +253,7 @@ def constrain(lb, perm, band, count, normal):
                 continue
             blk = lb[a, k]
             _project_rows(blk, count[i], normal[i])
-            _project_cols(blk, count[j], normal[j])
+            _project_rows(blk.T, count[j], normal[j])  # blk S = (S blk^T)^T, S symmetric
             if k == 0 and count[i] >= 3:
                 for r in range(3):
                     blk[r, r] = 1.0
@@ -266,7 +266,7 @@ def constrain(lb, perm, band, count, normal):
 
 @njit(inline="always")
 def _project_rows(blk, cnt, nrm):
-    """blk <- S blk."""
+    """blk <- S blk (and, given blk.T, blk <- blk S)."""
     if cnt >= 3:
         blk[:] = 0.0
         return
@@ -275,19 +275,6 @@ def _project_rows(blk, cnt, nrm):
             a = nrm[q, 0] * blk[0, c] + nrm[q, 1] * blk[1, c] + nrm[q, 2] * blk[2, c]
             for r in range(3):
                 blk[r, c] -= a * nrm[q, r]
-
-
-@njit(inline="always")
-def _project_cols(blk, cnt, nrm):
-    """blk <- blk S."""
-    if cnt >= 3:
-        blk[:] = 0.0
-        return
-    for q in range(cnt):
-        for r in range(3):
-            a = blk[r, 0] * nrm[q, 0] + blk[r, 1] * nrm[q, 1] + blk[r, 2] * nrm[q, 2]
-            for c in range(3):
-                blk[r, c] -= a * nrm[q, c]
 
 
 @njit

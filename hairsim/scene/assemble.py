@@ -21,23 +21,12 @@ class Assembly:
     system: System
     layout: Layout
 
-    @property
-    def bodies(self) -> list:
-        return self.layout.bodies
-
-    @property
-    def n_written(self) -> int:
-        return self.layout.n_written
-
-    @property
-    def written_offsets(self) -> np.ndarray:
-        return self.layout.written_offsets
-
-    def global_index(self, b: int, local) -> np.ndarray:
-        return self.layout.global_index(b, local)
-
-    def body_slice(self, b: int) -> slice:
-        return self.layout.body_slice(b)
+    def __getattr__(self, name):
+        """The particles' bookkeeping is the Layout's (``bodies``, ``n_written``,
+        ``written_offsets``, ``global_index``, ``body_slice``)."""
+        if name.startswith("__") or name in ("system", "layout"):
+            raise AttributeError(name)
+        return getattr(self.layout, name)
 
 
 def _air(layout, flows):
