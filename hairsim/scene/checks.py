@@ -12,6 +12,7 @@ import math
 import re
 import reprlib
 
+from .colours import NAMES
 from .limits import MAX_FPS, MAX_FRAMES, MAX_PIXELS, MIN_DT, MIN_FPS
 
 NUMBER = (int, float)
@@ -153,31 +154,11 @@ def pixels(v):
 
 
 _HEX = re.compile(r"#?(0x)?([0-9a-f]{6}|[0-9a-f]{8})")
-_HEXISH = re.compile(r"#*(0x)?[0-9a-f]*")
-# names the renderer (pyvista) accepts, checked without importing pyvista (a test
-# checks that pyvista accepts each); any other name is asked of pyvista itself
-COMMON_COLOURS = frozenset(("white", "black", "gray", "grey", "lightgray", "lightgrey", "darkgray", "darkgrey",
-                            "silver", "red", "green", "blue", "yellow", "cyan", "magenta", "orange", "purple",
-                            "brown", "pink", "navy", "teal", "ivory", "beige", "whitesmoke", "aliceblue",
-                            "paraview", "paraviewbackground"))
-
-
 def colour(v):
     """A colour the renderer accepts: #rrggbb, #rrggbbaa, or a colour name of pyvista's
-    (CSS, ParaView, Tableau and VTK names; case, spaces, '-' and '_' ignored). Stricter
-    than pyvista on hex: it reads '#12345' as #123405, this refuses it."""
-    problem = "must be a colour name (e.g. white, light_gray) or a hex colour #rrggbb or #rrggbbaa"
+    (CSS, ParaView, Tableau and VTK names, ``scene/colours.py``; case, spaces, '-' and '_'
+    ignored). Stricter than pyvista on hex: it reads '#12345' as #123405, this refuses it."""
     name = v.lower().translate(str.maketrans("", "", "_- "))
-    if _HEX.fullmatch(name) or name in COMMON_COLOURS:
+    if _HEX.fullmatch(name) or name in NAMES:
         return None
-    if _HEXISH.fullmatch(name):
-        return problem
-    try:
-        from pyvista.plotting.colors import Color
-    except ImportError:  # pragma: no cover - pyvista is a dependency
-        return None
-    try:
-        Color(v)
-    except ValueError:
-        return problem
-    return None
+    return "must be a colour name (e.g. white, light_gray) or a hex colour #rrggbb or #rrggbbaa"

@@ -16,7 +16,8 @@ from hairsim.errors import MeshError, SceneError
 from hairsim.mesh import load
 from hairsim.output import toml_bytes
 from hairsim.scene import build, limits
-from hairsim.scene.checks import COMMON_COLOURS
+from hairsim.scene.checks import colour
+from hairsim.scene.colours import NAMES
 
 from tests.robustness.corpus import CASES, FINITE, base, generate, obj, plain, scene, sim, table, write_case
 
@@ -117,10 +118,16 @@ def test_the_output_of_a_run_is_bounded_by_the_free_disk_and_memory(tmp_path, mo
 
 
 def test_the_colour_names_checked_without_pyvista_are_pyvista_colours():
-    from pyvista.plotting.colors import Color
+    import pyvista.plotting.colors as pv_colours
 
-    for name in COMMON_COLOURS:
-        Color(name)
+    for name in NAMES:
+        pv_colours.Color(name)
+    tables = ("_CSS_COLORS", "_PARAVIEW_COLORS", "_TABLEAU_COLORS", "_VTK_COLORS")
+    theirs = {pv_colours._format_color_name(n) for t in tables for n in getattr(pv_colours, t)}
+    theirs |= {pv_colours._format_color_name(n) for n in pv_colours.color_synonyms}
+    assert NAMES == theirs  # a pyvista upgrade that adds or drops a name shows here
+    assert colour("Light Gray") is None and colour("tab:blue") is None and colour("#12345") is not None
+    assert colour("no_such_colour") is not None
 
 
 CONTROLS = {
