@@ -77,30 +77,49 @@ def _closest_segments(p1, q1, p2, q2):
     return np.linalg.norm((p1 + s[:, None] * d1) - (p2 + t[:, None] * d2), axis=1), s, t
 
 
-def crossings(x0: np.ndarray, x1: np.ndarray, segs: np.ndarray, group: np.ndarray, reach: float,
-              touch: float) -> int:
+def crossings(x0: np.ndarray, x1: np.ndarray, segs: np.ndarray, group: np.ndarray, touch: float,
+              samples: int = 64) -> int:
     """Pairs of segments of different groups that pass through each other when every
-    particle moves on the straight line from x0 to x1: at a time the four ends are
-    coplanar (the real roots of the cubic, by numpy from four samples) the segments are
-    closer than ``touch``. Only pairs within ``reach`` at x0 are tested."""
-    pairs, _, _, _ = segment_pairs_distance(x0, segs, group, reach)
+    particle moves on the straight line from x0 to x1: at a time the four ends are coplanar
+    (a root of det(a1 - a0, b1 - b0, b0 - a0)(t), bracketed on ``samples`` intervals and
+    bisected) the segments are closer than ``touch``. Only pairs whose swept boxes meet
+    are tested."""
+    a0, a1, b0, b1 = x0[segs[:, 0]], x0[segs[:, 1]], x1[segs[:, 0]], x1[segs[:, 1]]
+    lo = np.minimum(np.minimum(a0, a1), np.minimum(b0, b1)) - touch
+    hi = np.maximum(np.maximum(a0, a1), np.maximum(b0, b1)) + touch
+    pairs = _box_pairs(lo, hi, lo, hi)
+    pairs = pairs[(pairs[:, 0] < pairs[:, 1]) & (group[pairs[:, 0]] != group[pairs[:, 1]])]
     if not len(pairs):
         return 0
-    a0, a1, b0, b1 = segs[pairs[:, 0], 0], segs[pairs[:, 0], 1], segs[pairs[:, 1], 0], segs[pairs[:, 1], 1]
-    at = lambda i, t: x0[i] + t * (x1[i] - x0[i])  # noqa: E731
-    ts = np.array([0.0, 1 / 3, 2 / 3, 1.0])
-    f = np.stack([np.einsum("ij,ij->i", np.cross(at(a1, t) - at(a0, t), at(b1, t) - at(b0, t)), at(b0, t) - at(a0, t))
-                  for t in ts], axis=1)
-    coeffs = np.linalg.solve(np.vander(ts, 4), f.T).T
-    count = 0
-    for k in range(len(pairs)):
-        c = coeffs[k]
-        if not np.any(c):
+    ends = [segs[pairs[:, 0], 0], segs[pairs[:, 0], 1], segs[pairs[:, 1], 0], segs[pairs[:, 1], 1]]
+    p0 = [x0[e][:, None, :] for e in ends]
+    dp = [(x1[e] - x0[e])[:, None, :] for e in ends]
+
+    def cubic(t):
+        q = [p + t[..., None] * d for p, d in zip(p0, dp)]
+        return np.einsum("kmi,kmi->km", np.cross(q[1] - q[0], q[3] - q[2]), q[2] - q[0])
+
+    def rows_cubic(rows, t):
+        q = [p[rows, 0] + t[:, None] * d[rows, 0] for p, d in zip(p0, dp)]
+        return np.einsum("ki,ki->k", np.cross(q[1] - q[0], q[3] - q[2]), q[2] - q[0])
+
+    t = np.broadcast_to(np.linspace(0.0, 1.0, samples + 1), (len(pairs), samples + 1))
+    f = cubic(t)
+    hit = np.zeros(len(pairs), bool)
+    for j in range(samples):
+        flo = f[:, j]
+        bracket = (np.sign(flo) != np.sign(f[:, j + 1])) | (flo == 0.0)
+        rows = np.flatnonzero(bracket & ~hit)
+        if not len(rows):
             continue
-        roots = np.roots(np.trim_zeros(c, "f"))
-        for t in roots[(np.abs(roots.imag) < 1e-9) & (roots.real >= 0) & (roots.real <= 1)].real:
-            d = _closest_segments(at(a0[k:k + 1], t), at(a1[k:k + 1], t), at(b0[k:k + 1], t), at(b1[k:k + 1], t))[0]
-            if d[0] < touch:
-                count += 1
-                break
-    return count
+        lo_t, hi_t, fl = t[rows, j].copy(), t[rows, j + 1].copy(), flo[rows].copy()
+        for _ in range(48):
+            mid = 0.5 * (lo_t + hi_t)
+            fm = rows_cubic(rows, mid)
+            left = np.sign(fm) == np.sign(fl)
+            lo_t, fl = np.where(left, mid, lo_t), np.where(left, fm, fl)
+            hi_t = np.where(left, hi_t, mid)
+        tm = 0.5 * (lo_t + hi_t)
+        q = [p[rows, 0] + tm[:, None] * d[rows, 0] for p, d in zip(p0, dp)]
+        hit[rows] |= _closest_segments(q[0], q[1], q[2], q[3])[0] < touch
+    return int(hit.sum())

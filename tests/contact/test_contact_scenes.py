@@ -1,5 +1,5 @@
 """Self-collision in scenes: the scene keys, a cloth folding onto itself, two strands
-crossed. Intersections and distances are counted with the independent NumPy checks of
+crossed, strands dropped across a bar. Intersections and distances are counted with the independent NumPy checks of
 ``geometry``."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import pytest
 from hairsim.errors import SceneError
 from hairsim.scene import build
 
-from .geometry import edge_triangle_intersections, segment_pairs_distance
+from .geometry import crossings, edge_triangle_intersections, segment_pairs_distance
 
 FPS = 60.0
 
@@ -114,6 +114,64 @@ def test_a_strand_dropped_across_another_rests_on_top_of_it(self_collision):
         assert closest >= 0.5 * thickness
     else:
         assert gap < 0.1 * thickness
+
+
+def _strands_over_a_bar(self_collision: bool, thickness=0.005, layers=3, per=4, frames=12):
+    """``layers`` x ``per`` free straight strands (20 segments, 0.2 m) in layers 12 mm apart,
+    each layer turned +-15 degrees against the last so that they cross, dropped across a
+    horizontal capsule (radius 2 cm) above a floor: selle at 1/600 s, 30 frames/s."""
+    objects = []
+    for k in range(layers):
+        turn = np.radians(15.0 if k % 2 else -15.0)
+        d = np.array([np.cos(turn), np.sin(turn), 0.0])
+        ys = (np.arange(per) - (per - 1) / 2) * 0.012 + (0.006 if k % 2 else 0.0)
+        obj = {"kind": "hair", "name": f"layer{k}", "clamp_root": False,
+               "generate": {"type": "straight_strands", "roots": [[-0.1 * d[0], y - 0.1 * d[1], 0.04 + 0.012 * k]
+                                                                  for y in ys],
+                            "direction": d.tolist(), "length": 0.2, "segments": 20}}
+        if self_collision:
+            obj.update(self_collision=True, thickness=thickness)
+        objects.append(obj)
+    scene = build({"simulation": {"fps": 30, "frames": frames, "dt": 1 / 600, "integrator": "selle"},
+                   "object": objects,
+                   "collider": [{"kind": "capsule", "a": [0, -0.2, 0], "b": [0, 0.2, 0], "radius": 0.02, "friction": 0.3},
+                                {"kind": "plane", "point": [0, 0, -0.15], "normal": [0, 0, 1], "friction": 0.5}]})
+    lay = scene.layout
+    strands = []
+    for b, body in enumerate(lay.bodies):
+        for strand in body.strands:
+            g = lay.global_index(b, strand)
+            scene.system.unnail(int(g[0]))  # free: dropped, not hung
+            strands.append(g)
+    return scene, strands
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("self_collision", [True, False])
+def test_strands_dropped_across_a_bar_never_pass_through_each_other(self_collision):
+    """Issue 16's hair over a bar, 12 strands: with self-collision no two segments of
+    different strands pass through each other between consecutive frames and none come
+    closer than half the thickness in any frame; without it they do (so the checks see
+    crossings when there are some)."""
+    thickness = 0.005
+    scene, strands = _strands_over_a_bar(self_collision, thickness)
+    segs = np.array([[i, j] for s in strands for i, j in zip(s[:-1], s[1:])])
+    group = np.concatenate([np.full(len(s) - 1, k) for k, s in enumerate(strands)])
+    system = scene.system
+    prev, closest, crossed = system.state.x.copy(), np.inf, 0
+    for _ in range(scene.frames):
+        system.advance(1 / 30, scene.dt, scene.integrator)
+        x = system.state.x
+        closest = min(closest, segment_pairs_distance(x, segs, group, thickness)[1].min(initial=np.inf))
+        crossed += crossings(prev, x, segs, group, 1e-4)
+        prev = x.copy()
+    assert system.state.x[:, 2].min() < -0.03  # they draped over the bar (its top is at z = 0.02)
+    if self_collision:
+        assert crossed == 0
+        assert closest >= 0.5 * thickness
+    else:
+        assert crossed > 0
+        assert closest < 0.1 * thickness
 
 
 @pytest.mark.slow
