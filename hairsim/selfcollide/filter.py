@@ -17,7 +17,6 @@ CCD_PASSES = 24
 ZONE_PASSES = 256
 
 
-
 @njit
 def _impulse(u, v, inv_mass, ids, w, n, dvn, mu):
     """Raise the relative velocity sum_q w_q u_q along n by dvn (> 0), with Coulomb
@@ -50,7 +49,6 @@ def _reach(u, ids, w, n, h):
         i = ids[q]
         s += abs(w[q]) * np.sqrt(u[i, 0] * u[i, 0] + u[i, 1] * u[i, 1] + u[i, 2] * u[i, 2])
     return h * s
-
 
 
 @njit
